@@ -1,0 +1,77 @@
+"""Argument checks shared by the lattice modules (private)."""
+
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+
+from cinav.errors import ConfigError, InputError
+
+__all__ = ["as_real_array", "check_positive", "check_random_state"]
+
+
+def as_real_array(
+    name: str,
+    value: object,
+    ndim: int | tuple[int, ...],
+    *,
+    allow_empty: bool = False,
+) -> np.ndarray:
+    """Return ``value`` as a finite real ndarray of the given dimensionality.
+
+    Booleans and integers are accepted and converted to ``float64``; ``float32`` is kept
+    so that single-precision callers keep their speed; everything else becomes ``float64``.
+
+    Raises
+    ------
+    InputError
+        Naming ``name``, the shape and what was expected, when the value is not numeric
+        (complex, object, strings), has the wrong number of dimensions, is empty, or holds
+        NaN or infinity.
+    """
+    dims = (ndim,) if isinstance(ndim, int) else tuple(ndim)
+    try:
+        arr = np.asarray(value)
+    except Exception as exc:  # ragged nested lists and the like
+        raise InputError(f"{name}: cannot be read as an array ({exc})") from None
+    if arr.dtype.kind not in "biuf":
+        raise InputError(
+            f"{name}: expected a real numeric array, got dtype {arr.dtype} with shape {arr.shape}"
+        )
+    if arr.ndim not in dims:
+        want = " or ".join(f"{d}-D" for d in dims)
+        raise InputError(f"{name}: expected a {want} array, got shape {arr.shape}")
+    if arr.size == 0 and not allow_empty:
+        raise InputError(f"{name}: expected a non-empty array, got shape {arr.shape}")
+    if arr.dtype != np.float32:
+        arr = arr.astype(np.float64, copy=False)
+    if not np.isfinite(arr).all():
+        bad = int(np.size(arr) - np.count_nonzero(np.isfinite(arr)))
+        raise InputError(
+            f"{name}: expected finite values, got {bad} NaN or infinite entries "
+            f"in shape {arr.shape}"
+        )
+    return arr
+
+
+def check_positive(name: str, value: object, *, allow_zero: bool = True) -> float:
+    """Return ``value`` as a float, checking that it is a finite non-negative number."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ConfigError(f"{name}: expected a real number, got {value!r}")
+    v = float(value)
+    if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ConfigError(f"{name}: expected a finite number {bound}, got {value!r}")
+    return v
+
+
+def check_random_state(random_state: object) -> np.random.Generator:
+    """Build a :class:`numpy.random.Generator` from ``None``, an int or a Generator."""
+    if random_state is None or isinstance(random_state, numbers.Integral):
+        return np.random.default_rng(random_state)
+    if isinstance(random_state, np.random.Generator):
+        return random_state
+    raise ConfigError(
+        f"random_state: expected None, an int or a numpy.random.Generator, got {random_state!r}"
+    )

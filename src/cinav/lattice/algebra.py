@@ -1,0 +1,152 @@
+"""Lattice algebra over (R, max, min, +): the max and min products and lattice memories.
+
+Thesis appendix A.1, equations A.1–A.3.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from cinav.errors import ConfigError, InputError
+from cinav.lattice import _kernels
+from cinav.lattice._validation import as_real_array
+
+__all__ = ["lattice_memories", "max_product", "min_product"]
+
+Backend = Literal["auto", "numpy", "numba"]
+
+# below this many inner additions the compiled kernel's call overhead is not worth it
+_NUMBA_MIN_WORK = 200_000
+
+
+def _product(a: object, b: object, mode: str, backend: Backend) -> np.ndarray:
+    name = "max_product" if mode == "max" else "min_product"
+    A = as_real_array(f"{name}: A", a, 2)
+    B = as_real_array(f"{name}: B", b, (1, 2))
+    if A.shape[1] != B.shape[0]:
+        raise InputError(
+            f"{name}: inner dimensions differ: A has shape {A.shape}, B has shape {B.shape} "
+            f"(A's {A.shape[1]} columns must equal B's {B.shape[0]} rows)"
+        )
+    if backend not in ("auto", "numpy", "numba"):
+        raise ConfigError(f"{name}: backend must be 'auto', 'numpy' or 'numba', got {backend!r}")
+    if backend == "numba" and not _kernels.HAVE_NUMBA:
+        raise ConfigError(
+            f"{name}: backend='numba' needs numba; install it with `pip install cinav[fast]`"
+        )
+    if B.ndim == 1:
+        return _kernels.matvec_numpy(A, B, mode)
+    work = A.shape[0] * A.shape[1] * B.shape[1]
+    use_numba = backend == "numba" or (
+        backend == "auto" and _kernels.HAVE_NUMBA and work >= _NUMBA_MIN_WORK
+    )
+    if use_numba:
+        return _kernels.matmat_numba(A, B, mode)
+    return _kernels.matmat_numpy(A, B, mode)
+
+
+def max_product(a: object, b: object, *, backend: Backend = "auto") -> np.ndarray:
+    r"""Max product ``C = A ⊞ B`` with ``c_ij = max_k (a_ik + b_kj)``.
+
+    Parameters
+    ----------
+    a : array_like, shape (m, k)
+    b : array_like, shape (k, n) or (k,)
+        A matrix, or a vector (then the result is a vector of length ``m``).
+    backend : {"auto", "numpy", "numba"}
+        ``"auto"`` uses the compiled kernel when numba is installed and the product is large
+        enough to pay for the call, the pure-numpy twin otherwise.
+
+    Returns
+    -------
+    ndarray, shape (m, n) or (m,)
+        ``float32`` when both inputs are ``float32``, ``float64`` otherwise.
+
+    Notes
+    -----
+    Thesis eq. A.2. The numpy twin loops over ``k`` with in-place updates, so that its
+    temporaries never exceed one output-sized block: a 1000×230 ⊞ 230×1000 product allocates
+    about 16 MB instead of the 1.8 GB of a broadcast.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> max_product(np.array([[0., 1.], [2., -1.]]), np.array([[1., 0.], [0., 3.]]))
+    array([[1., 4.],
+           [3., 2.]])
+    """
+    return _product(a, b, "max", backend)
+
+
+def min_product(a: object, b: object, *, backend: Backend = "auto") -> np.ndarray:
+    r"""Min product ``C = A ⊟ B`` with ``c_ij = min_k (a_ik + b_kj)``.
+
+    Parameters, returns and memory behaviour as :func:`max_product` (thesis eq. A.3).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> min_product(np.array([[0., 1.], [2., -1.]]), np.array([[1., 0.], [0., 3.]]))
+    array([[ 1.,  0.],
+           [-1.,  2.]])
+    """
+    return _product(a, b, "min", backend)
+
+
+def lattice_memories(
+    X: object, Y: object | None = None, *, backend: Backend = "auto"
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""Lattice associative memories ``W_XY`` and ``M_XY`` from row-wise pattern pairs.
+
+    ``W_XY = ⋀_ξ [y^ξ × (−x^ξ)']`` and ``M_XY = ⋁_ξ [y^ξ × (−x^ξ)']``, i.e.
+    ``W[i, j] = min_ξ (y^ξ_i − x^ξ_j)`` and ``M[i, j] = max_ξ (y^ξ_i − x^ξ_j)``.
+
+    Parameters
+    ----------
+    X : array_like, shape (k, n)
+        The k input patterns, one per row.
+    Y : array_like, shape (k, m), optional
+        The k output patterns. Omitted, the memories are autoassociative (LAAM, ``Y = X``);
+        given, heteroassociative (LHAM).
+
+    Returns
+    -------
+    W, M : ndarray, shape (m, n)
+        Recall with ``max_product(W, x)`` (robust to erosive noise, ``x̃ ≤ x``) and
+        ``min_product(M, x)`` (robust to dilative noise, ``x̃ ≥ x``). For a LAAM both recall
+        every stored pattern perfectly: ``W ⊞ x^ξ = x^ξ = M ⊟ x^ξ``.
+
+    Notes
+    -----
+    Thesis eq. A.1. The outer "product" of a column and a row reduces to ``y_i − x_j``, so
+    ``W_XY = Yᵀ ⊟ (−X)`` and ``M_XY = Yᵀ ⊞ (−X)``: the memories reuse the product kernels.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> X = np.array([[0., 2., 1.], [1., 0., 3.]])
+    >>> W, M = lattice_memories(X)
+    >>> W
+    array([[ 0., -2., -2.],
+           [-1.,  0., -3.],
+           [ 1., -1.,  0.]])
+    >>> max_product(W, X[1])
+    array([1., 0., 3.])
+    """
+    Xa = as_real_array("lattice_memories: X", X, 2)
+    if Y is None:
+        Ya = Xa
+    else:
+        Ya = as_real_array("lattice_memories: Y", Y, 2)
+        if Ya.shape[0] != Xa.shape[0]:
+            raise InputError(
+                "lattice_memories: X and Y must hold the same number of patterns (rows), got "
+                f"X with shape {Xa.shape} and Y with shape {Ya.shape}"
+            )
+    yt = np.ascontiguousarray(Ya.T)
+    neg_x = -Xa
+    W = _product(yt, neg_x, "min", backend)
+    M = _product(yt, neg_x, "max", backend)
+    return W, M
