@@ -68,11 +68,11 @@ def reference_induction(F, plus, minus, rows, mode, state=None):
         if ks is None:
             sigs.append(f > 0)
             vecs.append(f)
-            scores.append(float(f @ (2.0 * (f > 0) - 1)))
+            scores.append(float((f * (2.0 * (f > 0) - 1)).sum()))
             idx.append(int(r))
             continue
         for k in ks:
-            sc = float(f @ (2.0 * sigs[k] - 1))
+            sc = float((f * (2.0 * sigs[k] - 1)).sum())
             if sc > scores[k]:
                 scores[k], vecs[k], idx[k] = sc, f, int(r)
     return sigs, vecs, scores, idx
@@ -277,3 +277,28 @@ def test_laam_endmembers_bad_count():
     for bad in (0, 4, 2.5, True):
         with pytest.raises(ConfigError, match=r"\[1, 3\]"):
             laam_endmembers(X, bad)
+
+
+def test_laam_endmembers_drop_dependent_columns_on_low_rank_data():
+    X, _, _ = lmm_data(seed=0, n=300)
+    from cinav.lattice import is_strongly_lattice_independent
+
+    for k in (5, 15, 30):
+        assert is_strongly_lattice_independent(laam_endmembers(X, k))
+    # identical samples: every column of M is a translate of one vector, one survives
+    same = np.tile(np.arange(4.0), (6, 1))
+    assert laam_endmembers(same, 1).shape == (1, 4)
+    with pytest.raises(ConfigError, match="only 1 of the 4"):
+        laam_endmembers(same, 2)
+
+
+def test_a_duplicate_never_replaces_its_own_endmember():
+    # found by hypothesis: bit-different scores of equal vectors made a duplicate "more
+    # extreme" than the original
+    X = np.array([[3.0, 0.0, 2.0], [1.0, 1.0, 1.0], [1.0, 1.0, 1.0]])
+    for seed in range(5):
+        model = EIHA(alpha=0.0, random_state=seed, prune_dependent=False).fit(X)
+        first = int(np.random.default_rng(seed).integers(3))
+        # the earliest presented of the two equal rows keeps the class
+        twin = first if first in (1, 2) else 1
+        assert twin in model.indices_.tolist()

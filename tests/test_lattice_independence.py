@@ -126,3 +126,14 @@ def test_predicates_reject_bad_input():
             fn(np.ones(3))
         with pytest.raises(InputError, match="NaN"):
             fn(np.array([[np.nan, 1.0]]))
+
+
+def test_dominance_tolerates_rounding_of_exact_ties():
+    # on low-rank data the columns of M_XX tie in real arithmetic (M[i,ξ] = M[i,λ] + M[λ,ξ]
+    # when one sample attains both maxima); an exact float comparison called them not dominant
+    rng = np.random.default_rng(0)
+    X = rng.dirichlet(np.full(8, 0.3), size=300) @ (10 * rng.normal(size=(8, 230)))
+    W, M = lattice_memories(X)
+    assert is_min_dominant(M.T)
+    assert is_max_dominant(W.T)
+    assert not is_min_dominant(M.T, atol=0.0)  # the ulp-level ties really are there

@@ -101,7 +101,7 @@ class _SignatureState:
         sig = f > 0
         self.signatures = np.vstack([self.signatures, sig[None]])
         self.vectors = np.vstack([self.vectors, f[None]])
-        self.scores = np.append(self.scores, float(f @ (2.0 * sig - 1.0)))
+        self.scores = np.append(self.scores, _extent(f[None], sig[None])[0])
         self.rows = np.append(self.rows, row)
         self.created.append(row)
         if self.track_memories:
@@ -112,6 +112,15 @@ class _SignatureState:
         outer = s[:, None] - s[None, :]
         self.W = outer if self.W is None else np.minimum(self.W, outer)
         self.M = outer if self.M is None else np.maximum(self.M, outer)
+
+
+def _extent(F: np.ndarray, signatures: np.ndarray) -> np.ndarray:
+    """How far each row of ``F`` lies out along its signature: ``⟨f, 2x − 1⟩``.
+
+    One expression for every caller, so that equal vectors get bit-equal scores and the
+    "strictly more extreme" test never replaces an endmember by its own duplicate.
+    """
+    return (F * (2.0 * signatures - 1.0)).sum(axis=1)
 
 
 def _covered_by(sig: np.ndarray, plus: np.ndarray, minus: np.ndarray) -> np.ndarray:
@@ -176,8 +185,7 @@ def _induce_interval(
     if assigned.size == 0:
         return
     ks = best_k[assigned]
-    signs = 2.0 * state.signatures[ks] - 1.0
-    scores = np.einsum("ij,ij->i", F[assigned], signs)
+    scores = _extent(F[assigned], state.signatures[ks])
     for k in np.unique(ks):
         sel = assigned[ks == k]
         sc = scores[ks == k]
@@ -219,7 +227,7 @@ def _induce_memory(
             lookup.setdefault(key, state.size - 1)
             continue
         for k in dict.fromkeys((k_plus, k_minus)):
-            score = float(f @ (2.0 * state.signatures[k] - 1.0))
+            score = _extent(f[None], state.signatures[k][None])[0]
             if score > state.scores[k]:
                 state.scores[k] = score
                 state.vectors[k] = f
@@ -468,8 +476,14 @@ def laam_endmembers(
     Notes
     -----
     Steps 1–3: the rows of ``−W_XX`` are the columns of ``M_XX``
-    (``−W[i, j] = max_ξ (x^ξ_j − x^ξ_i) = M[j, i]``), strongly lattice independent sets by
-    theorem A.3.2. "The minimum of each dimension in the data set is added to the
+    (``−W[i, j] = max_ξ (x^ξ_j − x^ξ_i) = M[j, i]``), min dominant by construction. Step 3
+    "considers" them strongly lattice independent, but theorem A.3.2 only promises an SLI
+    subset, and on data of low intrinsic dimension many columns are lattice dependent; we
+    first drop those (the same pruning as :class:`EIHA`'s), so that the candidates, and
+    hence any subset of them, are SLI (a subset of a lattice independent, min dominant set
+    is both: the thesis's open question "a subset of a SLI set is SLI" holds because the
+    span of a subset lies in the span of the set, and the max/min over a subset is still
+    attained by the vector itself). "The minimum of each dimension in the data set is added to the
     corresponding dimensions": we read it, after Ritter & Urcid, as shifting candidate j by
     the minimum of dimension j, ``v^j = m^j + min_ξ x^ξ_j``. A scalar shift per vector keeps
     lattice (in)dependence and dominance, and it places the candidates on the lower corner of
@@ -501,6 +515,16 @@ def laam_endmembers(
         )
     _, M = lattice_memories(Xa)
     V = M.T + Xa.min(axis=0)[:, None]  # row j = column j of M, shifted by min x_j
+    # theorem A.3.2 promises an SLI *subset* of the columns; on data of low intrinsic
+    # dimension many columns are lattice dependent, so keep only the independent ones
+    candidates = np.flatnonzero(_lattice_independent_subset(V))
+    if candidates.size < n_endmembers:
+        raise ConfigError(
+            f"laam_endmembers: only {candidates.size} of the {d} LAAM columns of X (shape "
+            f"{Xa.shape}) are lattice independent; ask for at most {candidates.size} endmembers"
+        )
+    V = V[candidates]
+    d = V.shape[0]
     std = V.std(axis=1)
     ok = std > 1e-12 * max(1.0, float(np.abs(V).max()))
     rho = np.ones((d, d))
@@ -525,4 +549,4 @@ def laam_endmembers(
         worst = np.maximum(worst, rho[j])
         worst[j] = np.inf
     idx = np.asarray(selected, dtype=np.intp)
-    return (V[idx].copy(), idx) if return_indices else V[idx].copy()
+    return (V[idx].copy(), candidates[idx]) if return_indices else V[idx].copy()

@@ -88,10 +88,11 @@ def is_lattice_independent(X: object, *, atol: float | None = None) -> bool:
     return not bool(lattice_dependent_mask(X, atol=atol).any())
 
 
-def _dominance(X: np.ndarray, mode: str) -> bool:
+def _dominance(X: np.ndarray, mode: str, atol: float | None) -> bool:
     # D^ξ[j, i] = x^ξ_j − x^ξ_i; max (min) dominance: for every λ some row j of D^λ equals,
     # entry by entry, the max (min) over ξ of the D^ξ[j, :].
     k, n = X.shape
+    tol = _default_atol(X) if atol is None else check_positive("atol", atol)
     red = np.maximum if mode == "max" else np.minimum
     ext = X[0][:, None] - X[0][None, :]
     for xi in range(1, k):
@@ -100,13 +101,13 @@ def _dominance(X: np.ndarray, mode: str) -> bool:
     for l0 in range(0, k, per):
         blk = X[l0 : l0 + per]
         d = blk[:, :, None] - blk[:, None, :]
-        rows_equal = (d == ext[None]).all(axis=2)  # (chunk, j)
+        rows_equal = (np.abs(d - ext[None]) <= tol).all(axis=2)  # (chunk, j)
         if not rows_equal.any(axis=1).all():
             return False
     return True
 
 
-def is_max_dominant(X: object) -> bool:
+def is_max_dominant(X: object, *, atol: float | None = None) -> bool:
     r"""True when the rows of ``X`` are max dominant (appendix A.3).
 
     For every λ there is an index ``j_λ`` with
@@ -114,19 +115,22 @@ def is_max_dominant(X: object) -> bool:
 
     Notes
     -----
-    The comparison is exact: both sides are the same floating-point differences, one of
-    them picked by the max.
+    Compared within ``atol`` (default ``1e-9 · max(1, max|X|)``): sets built from lattice
+    memories are full of exact ties in real arithmetic (the columns of ``M_XX`` satisfy
+    ``M[i, ξ] ≤ M[i, λ] + M[λ, ξ]`` with equality whenever one sample attains both maxima),
+    which floating-point differences break by an ulp.
     """
-    return _dominance(as_real_array("is_max_dominant: X", X, 2), "max")
+    return _dominance(as_real_array("is_max_dominant: X", X, 2), "max", atol)
 
 
-def is_min_dominant(X: object) -> bool:
+def is_min_dominant(X: object, *, atol: float | None = None) -> bool:
     r"""True when the rows of ``X`` are min dominant (appendix A.3).
 
     For every λ there is an index ``j_λ`` with
-    ``x^λ_{j_λ} − x^λ_i = ⋀_ξ (x^ξ_{j_λ} − x^ξ_i)`` for all i.
+    ``x^λ_{j_λ} − x^λ_i = ⋀_ξ (x^ξ_{j_λ} − x^ξ_i)`` for all i, compared within ``atol`` as
+    in :func:`is_max_dominant`.
     """
-    return _dominance(as_real_array("is_min_dominant: X", X, 2), "min")
+    return _dominance(as_real_array("is_min_dominant: X", X, 2), "min", atol)
 
 
 def is_strongly_lattice_independent(X: object, *, atol: float | None = None) -> bool:
@@ -142,4 +146,4 @@ def is_strongly_lattice_independent(X: object, *, atol: float | None = None) -> 
     Xa = as_real_array("is_strongly_lattice_independent: X", X, 2)
     if not is_lattice_independent(Xa, atol=atol):
         return False
-    return _dominance(Xa, "max") or _dominance(Xa, "min")
+    return _dominance(Xa, "max", atol) or _dominance(Xa, "min", atol)
