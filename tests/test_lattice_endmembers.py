@@ -302,3 +302,11 @@ def test_a_duplicate_never_replaces_its_own_endmember():
         # the earliest presented of the two equal rows keeps the class
         twin = first if first in (1, 2) else 1
         assert twin in model.indices_.tolist()
+
+
+def test_one_dimensional_data_keeps_one_endmember():
+    # in R¹ every vector is a translate of any other: one lattice independent vector at most
+    X = np.arange(10.0)[:, None]
+    model = EIHA(alpha=0.0, random_state=0).fit(X)
+    assert model.n_endmembers_ == 1
+    assert laam_endmembers(X, 1).shape == (1, 1)

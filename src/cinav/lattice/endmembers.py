@@ -348,13 +348,19 @@ def _lattice_independent_subset(E: np.ndarray) -> np.ndarray:
     W = E[0][:, None] - E[0][None, :]
     for e in E[1:]:
         W = np.minimum(W, e[:, None] - e[None, :])
-    attains = np.stack([(e[:, None] - e[None, :]) <= W + tol for e in E])
-    np.einsum("kii->ki", attains)[:] = False  # the zero diagonal is attained by everyone
-    count = attains.sum(axis=0)
+    off_diagonal = ~np.eye(E.shape[1], dtype=bool)  # the zero diagonal is everyone's
+
+    def attains(e: np.ndarray) -> np.ndarray:
+        return ((e[:, None] - e[None, :]) <= W + tol) & off_diagonal
+
+    # recomputed rather than stored: O(d²) memory whatever the number of vectors
+    count = np.zeros(W.shape, dtype=np.intp)
+    for e in E:
+        count += attains(e)
     keep = np.ones(k, dtype=bool)
     for lam in range(k - 1, -1, -1):
-        mine = attains[lam]
-        if np.all(count[mine] >= 2):
+        mine = attains(E[lam])
+        if keep.sum() > 1 and np.all(count[mine] >= 2):
             keep[lam] = False
             count -= mine
     while keep.sum() > 1:
