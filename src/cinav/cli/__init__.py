@@ -1,0 +1,148 @@
+"""The ``cinav`` command line: a thin typer layer over library functions.
+
+Every command parses its options, calls one library function (``cinav reproduce`` calls
+:func:`cinav.report.run_reproduce`), prints what it got and picks the exit code. Nothing
+else lives here.
+
+Adding a command or a command group means adding a module ``cinav.cli.<name>`` with a
+``register(app)`` function (which calls ``app.command()`` or ``app.add_typer(group,
+name=...)``) and naming it in :data:`COMMAND_MODULES`. Such modules import the heavy parts
+of cinav inside their command functions, so that ``cinav --version`` stays fast.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+from collections.abc import Sequence
+from typing import Annotated
+
+import typer
+
+from cinav import __version__
+from cinav.errors import CinavError
+
+__all__ = ["COMMAND_MODULES", "app", "main"]
+
+COMMAND_MODULES: tuple[str, ...] = ("reproduce",)
+"""Modules under :mod:`cinav.cli` whose ``register(app)`` adds their commands."""
+
+app = typer.Typer(
+    name="cinav",
+    help="Computational-intelligence tools for vision-based navigation of mobile robots.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_show_locals=False,
+)
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        typer.echo(f"cinav {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version",
+            help="Print the version and exit.",
+            callback=_print_version,
+            is_eager=True,
+        ),
+    ] = False,
+) -> None:
+    """Computational-intelligence tools for vision-based navigation of mobile robots."""
+
+
+for _module in COMMAND_MODULES:
+    importlib.import_module(f"{__name__}.{_module}").register(app)
+
+
+def _usage_error_types() -> tuple[type[BaseException], ...]:
+    """The exceptions click shows with usage and exits 2 (or their own exit code) for.
+
+    typer ≥ 0.20 vendors click, and its usage errors derive from ``typer.TyperException``;
+    older typer uses the click package, whose errors derive from ``click.ClickException``.
+    """
+    types: list[type[BaseException]] = []
+    if hasattr(typer, "TyperException"):
+        types.append(typer.TyperException)
+    try:
+        import click
+    except ImportError:
+        pass
+    else:
+        types.append(click.ClickException)
+    return tuple(types)
+
+
+def _abort_types() -> tuple[type[BaseException], ...]:
+    types: list[type[BaseException]] = [typer.Abort]
+    try:
+        import click
+    except ImportError:
+        pass
+    else:
+        types.append(click.exceptions.Abort)
+    return tuple(types)
+
+
+def _exit_types() -> tuple[type[BaseException], ...]:
+    types: list[type[BaseException]] = [typer.Exit]
+    try:
+        import click
+    except ImportError:
+        pass
+    else:
+        types.append(click.exceptions.Exit)
+    return tuple(types)
+
+
+def _one_line(exc: BaseException) -> str:
+    """The message of ``exc`` on one line (its class name if it has no message)."""
+    text = " ".join(str(exc).split())
+    return text or type(exc).__name__
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``cinav`` command line; the console-script entry point.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after the program name; ``sys.argv[1:]`` if omitted.
+
+    Returns
+    -------
+    int
+        The exit code: 0 on success, 1 for a :class:`cinav.CinavError` (printed as one
+        line ``cinav: error: <message>`` on stderr, no traceback) or a failed run, 2 for a
+        usage error (click's usual message), 130 on Ctrl-C.
+    """
+    args = list(sys.argv[1:] if argv is None else argv)
+    try:
+        rv = app(args=args, prog_name="cinav", standalone_mode=False)
+    except CinavError as exc:
+        print(f"cinav: error: {_one_line(exc)}", file=sys.stderr)
+        return 1
+    except _exit_types() as exc:
+        return int(exc.exit_code)
+    except _abort_types():
+        print("Aborted!", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("Aborted!", file=sys.stderr)
+        return 130
+    except _usage_error_types() as exc:
+        show = getattr(exc, "show", None)
+        if show is not None:
+            show()
+        else:
+            print(f"Error: {_one_line(exc)}", file=sys.stderr)
+        return int(getattr(exc, "exit_code", 2))
+    # In non-standalone mode click returns the command's return value, or the exit code
+    # of an explicit Exit; commands here return None on success.
+    return rv if type(rv) is int else 0

@@ -1,0 +1,169 @@
+"""The ``cinav`` command line: version, reproduce, error handling and exit codes."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+import cinav
+from cinav import DatasetError
+from cinav.cli import main
+from cinav.report import ChapterResult
+from cinav.report import reproduce as reproduce_mod
+
+
+def _run_module(*args: str, cwd=None) -> subprocess.CompletedProcess:
+    env = {**os.environ, "COLUMNS": "200", "NO_COLOR": "1"}
+    return subprocess.run(
+        [sys.executable, "-m", "cinav", *args],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+        cwd=cwd,
+    )
+
+
+def _good(*, seed, quick):
+    return ChapterResult(
+        name="good",
+        title="A good chapter",
+        results={"seed_seen": seed, "quick_seen": quick},
+        summary_md="all fine",
+        config={"seed": seed},
+    )
+
+
+def _bad(*, seed, quick):
+    raise RuntimeError("the solver diverged")
+
+
+@pytest.fixture
+def fake_chapters(monkeypatch):
+    chapters = {"good": _good, "bad": _bad}
+    monkeypatch.setattr(reproduce_mod, "CHAPTERS", chapters)
+    return chapters
+
+
+def test_version(capsys):
+    assert main(["--version"]) == 0
+    out, err = capsys.readouterr()
+    assert out == f"cinav {cinav.__version__}\n"
+    assert err == ""
+
+
+def test_version_via_python_m():
+    proc = _run_module("--version")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == f"cinav {cinav.__version__}\n"
+
+
+def test_reproduce_runs_chapters_and_exits_1_when_one_fails(tmp_path, capsys, fake_chapters):
+    out = tmp_path / "res"
+    rc = main(["reproduce", "--out", str(out), "--seed", "3", "--quick"])
+    stdout, stderr = capsys.readouterr()
+    assert rc == 1
+    top = json.loads((out / "results.json").read_text())
+    assert top["seed"] == 3 and top["quick"] is True
+    assert top["chapters"]["good"]["results"] == {"seed_seen": 3, "quick_seen": True}
+    assert top["chapters"]["bad"]["error"] == {
+        "type": "RuntimeError",
+        "message": "the solver diverged",
+    }
+    assert top["failed"] == ["bad"]
+    assert json.loads((out / "good" / "results.json").read_text())["status"] == "ok"
+    assert "RuntimeError: the solver diverged" in (out / "summary.md").read_text()
+    assert not [p for p in out.rglob("*.tmp")]
+    # A table of what ran and where it went, and one error line naming the failure.
+    assert "good" in stdout and "bad" in stdout and "failed" in stdout
+    assert str(out / "results.json") in stdout.replace("\n", "")
+    assert stderr.strip().splitlines() == [
+        f"cinav: error: 1 chapter(s) failed: bad (details in {out / 'summary.md'})"
+    ]
+
+
+def test_reproduce_only_and_success_exits_0(tmp_path, capsys, fake_chapters):
+    out = tmp_path / "res"
+    assert main(["reproduce", "-o", str(out), "--only", "good"]) == 0
+    _, stderr = capsys.readouterr()
+    assert stderr == ""
+    top = json.loads((out / "results.json").read_text())
+    assert list(top["chapters"]) == ["good"]
+    assert top["seed"] == 0 and top["quick"] is False
+    assert not (out / "bad").exists()
+
+    # Several names: repeated or comma-separated.
+    assert main(["reproduce", "-o", str(out), "--only", "bad,good"]) == 1
+    assert main(["reproduce", "-o", str(out), "--only", "good", "--only", "bad"]) == 1
+    assert sorted(json.loads((out / "results.json").read_text())["chapters"]) == ["bad", "good"]
+
+
+def test_unknown_only_is_one_line_and_exit_1(tmp_path, capsys, fake_chapters):
+    rc = main(["reproduce", "--out", str(tmp_path / "o"), "--only", "nope"])
+    out, err = capsys.readouterr()
+    assert rc == 1
+    assert err.splitlines() == [
+        "cinav: error: reproduce: unknown chapter 'nope'; known chapters: good, bad"
+    ]
+    assert out == ""
+    assert not (tmp_path / "o").exists()
+
+
+def test_cinav_error_inside_a_command_is_one_line(tmp_path, capsys, monkeypatch):
+    def boom(*args, **kwargs):
+        raise DatasetError("walk.npz: expected 8 entries per row,\n  found 7")
+
+    monkeypatch.setattr(reproduce_mod, "run_reproduce", boom)
+    rc = main(["reproduce", "--out", str(tmp_path)])
+    _, err = capsys.readouterr()
+    assert rc == 1
+    assert err == "cinav: error: walk.npz: expected 8 entries per row, found 7\n"
+
+
+def test_cinav_error_in_a_real_process_has_no_traceback(tmp_path):
+    proc = _run_module("reproduce", "--out", str(tmp_path / "o"), "--only", "no-such-chapter")
+    assert proc.returncode == 1
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1
+    assert lines[0].startswith("cinav: error: reproduce: unknown chapter 'no-such-chapter'")
+    assert "known chapters: lattice" in lines[0]
+
+
+def test_usage_errors_keep_clicks_message_and_exit_2(tmp_path, capsys):
+    assert main(["reproduce"]) == 2
+    _, err = capsys.readouterr()
+    assert "Usage: cinav reproduce" in err
+    assert "Missing option '--out'" in err
+
+    assert main(["reproduce", "--out", str(tmp_path), "--seed", "-1"]) == 2
+    _, err = capsys.readouterr()
+    assert "Invalid value for '--seed'" in err
+
+    assert main(["no-such-command"]) == 2
+    _, err = capsys.readouterr()
+    assert "No such command" in err
+    assert "Traceback" not in err
+
+
+def test_help_exits_0(capsys):
+    assert main(["reproduce", "--help"]) == 0
+    out, _ = capsys.readouterr()
+    assert "--quick" in out and "--only" in out and "--seed" in out
+
+
+def test_reproduce_lattice_end_to_end(tmp_path):
+    pytest.importorskip("cinav.report.lattice_chapter")
+    out = tmp_path / "tmp"
+    proc = _run_module("reproduce", "--quick", "--only", "lattice", "--out", str(out))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    top = json.loads((out / "results.json").read_text())
+    assert "lattice" in top["chapters"]
+    assert top["chapters"]["lattice"]["status"] == "ok"
+    assert top["chapters"]["lattice"]["results"]
+    assert (out / "lattice" / "results.json").exists()
+    assert (out / "summary.md").read_text().startswith("# cinav reproduce")
