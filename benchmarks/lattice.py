@@ -42,11 +42,13 @@ from _common import (
     time_call,
     write_json,
 )
+from cinav.errors import CinavError
 from cinav.lattice import (
     EIHA,
     METHODS,
     OnlineEIHA,
     laam_endmembers,
+    lattice_memories,
     max_product,
     min_product,
     unmix,
@@ -56,6 +58,7 @@ N_SAMPLES = 1000
 N_FEATURES = 230  # the thesis's number of PCA coefficients
 ONLINE_FEATURES = 100  # 10×10 DCT block
 ONLINE_ALPHA = 1.0
+N_STARTS = 5  # random first endmembers for the EIHA count spread
 EIHA_ALPHAS = (2.0, 3.0, EIHA().alpha)  # α = 3 gives ≈ 8 endmembers on the mixture below
 
 GOAL_EIHA_S = 0.100
@@ -227,6 +230,13 @@ def bench_eiha(rng: np.random.Generator, seed: int, repeats: int, budget: float)
         for recall in ("interval", "memory"):
             est = EIHA(alpha=alpha, recall=recall, random_state=seed)
             timing, fitted = time_call(lambda est=est: est.fit(X), repeats=repeats, budget_s=budget)
+            # the count depends on the random first endmember: show its spread (cheap runs only)
+            spread = None
+            if recall == "interval":
+                spread = [
+                    int(EIHA(alpha=alpha, random_state=seed + i).fit(X).n_endmembers_)
+                    for i in range(N_STARTS)
+                ]
             recs.append(
                 _record(
                     "EIHA",
@@ -236,10 +246,17 @@ def bench_eiha(rng: np.random.Generator, seed: int, repeats: int, budget: float)
                     alpha=alpha,
                     recall=recall,
                     n_endmembers=int(fitted.n_endmembers_),
+                    n_endmembers_over_starts=spread,
                     true_endmembers=8,
                 )
             )
     return recs
+
+
+def _spread(counts: list[int] | None) -> str:
+    if not counts:
+        return ""
+    return f"{np.mean(counts):.1f} ({min(counts)}–{max(counts)})"
 
 
 def print_eiha(recs: list[dict]) -> None:
@@ -257,6 +274,7 @@ def print_eiha(recs: list[dict]) -> None:
                 r["case"],
                 r["recall"],
                 str(r["n_endmembers"]),
+                _spread(r["n_endmembers_over_starts"]),
                 fmt_time(r["first_s"]),
                 fmt_time(r["median_s"]),
                 fmt_time(r["min_s"]),
@@ -271,6 +289,7 @@ def print_eiha(recs: list[dict]) -> None:
             "alpha",
             "recall",
             "endmembers",
+            f"over {N_STARTS} starts",
             "first call",
             "median",
             "min",
@@ -279,7 +298,7 @@ def print_eiha(recs: list[dict]) -> None:
             f"≤ {fmt_time(GOAL_EIHA_S)}",
         ],
         rows,
-        align="llrrrrrrr",
+        align="llrrrrrrrr",
         notes=[
             f"default α = {EIHA().alpha:g}; recall='memory' is the literal reading of "
             "algorithm A.1 (shared LAAMs), the peer",
@@ -408,8 +427,29 @@ def bench_unmix(rng: np.random.Generator, repeats: int, budget: float) -> list[d
 
 def bench_laam(rng: np.random.Generator, repeats: int, budget: float) -> list[dict]:
     X, _, _ = linear_mixture(rng, N_SAMPLES, N_FEATURES, 8)
-    timing, E = time_call(lambda: laam_endmembers(X, 15), repeats=repeats, budget_s=budget)
-    return [_record("laam_endmembers", "15 of 230 candidates", "cinav", timing, shape=E.shape)]
+    recs = []
+    try:
+        timing, (E, idx) = time_call(
+            lambda: laam_endmembers(X, 15, return_indices=True), repeats=repeats, budget_s=budget
+        )
+    except CinavError as exc:  # e.g. fewer lattice independent LAAM columns than asked for
+        print(f"laam_endmembers failed: {exc}", file=sys.stderr)
+        recs.append({"group": "laam_endmembers", "impl": "cinav", "error": str(exc)})
+    else:
+        recs.append(
+            _record(
+                "laam_endmembers",
+                "15 of 230 candidates",
+                "cinav",
+                timing,
+                shape=list(E.shape),
+                indices=idx.tolist(),
+            )
+        )
+    # its first step alone (the two LAAMs of the data), to show where the time goes
+    timing, _ = time_call(lambda: lattice_memories(X), repeats=repeats, budget_s=budget)
+    recs.append(_record("laam_endmembers", "its LAAM step", "lattice_memories", timing))
+    return recs
 
 
 def print_unmix(recs: list[dict], laam: list[dict]) -> None:
@@ -418,7 +458,7 @@ def print_unmix(recs: list[dict], laam: list[dict]) -> None:
     for r in recs:
         if r.get("peer"):
             ratio = r["median_s"] / ours[r["method"]]["median_s"]
-            rel = f"cinav {ratio:.1f}× faster" if ratio >= 1 else f"cinav {1 / ratio:.0f}× slower"
+            rel = f"cinav {ratio:.1f}× faster" if ratio >= 1 else f"cinav {1 / ratio:.1f}× slower"
             agree = f"{r['max_abs_diff_vs_cinav']:.1e}"
         else:
             rel, agree = "", ""
@@ -436,17 +476,20 @@ def print_unmix(recs: list[dict], laam: list[dict]) -> None:
             ]
         )
     for r in laam:
+        if "error" in r:
+            rows.append(["laam_endmembers", "cinav", "—", "—", "—", "0", "", "", r["error"][:40]])
+            continue
         rows.append(
             [
-                "laam_endmembers",
-                "cinav",
+                "laam_endmembers" if r["impl"] == "cinav" else "  (LAAM step)",
+                r["impl"],
                 fmt_time(r["first_s"]),
                 fmt_time(r["median_s"]),
                 fmt_time(r["min_s"]),
                 str(r["repeats"]),
                 "",
                 "",
-                f"→ {r['shape'][0]}×{r['shape'][1]}",
+                f"→ {r['shape'][0]}×{r['shape'][1]}" if "shape" in r else "",
             ]
         )
     print_table(

@@ -21,7 +21,7 @@ from cinav.lattice import (
     max_product,
     min_product,
 )
-from cinav.lattice.endmembers import _covered_by
+from cinav.lattice.endmembers import _cover_matrix
 
 
 def lmm_data(seed=0, n=1000, d=230, m=8, noise=0.1):
@@ -87,13 +87,17 @@ small_data = st.integers(2, 7).flatmap(
 
 @settings(max_examples=60, deadline=None)
 @given(
-    sig=arrays(bool, 6),
-    plus=arrays(bool, 6),
-    minus=arrays(bool, 6),
+    sigs=arrays(bool, st.tuples(st.integers(1, 4), st.just(6))),
+    plus=arrays(bool, st.tuples(st.integers(1, 5), st.just(6))),
+    data=st.data(),
 )
-def test_per_signature_test_is_the_one_signature_lattice_memory(sig, plus, minus):
-    up, down = recalls(sig, plus, minus)
-    assert bool(_covered_by(sig, plus[None], minus[None])[0]) == (up and down)
+def test_per_signature_test_is_the_one_signature_lattice_memory(sigs, plus, data):
+    minus = data.draw(arrays(bool, plus.shape))
+    got = _cover_matrix(sigs, plus, minus)
+    assert got.shape == (plus.shape[0], sigs.shape[0])
+    for i in range(plus.shape[0]):
+        for k in range(sigs.shape[0]):
+            assert bool(got[i, k]) == all(recalls(sigs[k], plus[i], minus[i]))
 
 
 @settings(max_examples=50, deadline=None)

@@ -9,16 +9,20 @@ pair of LAAMs ``M_XX, W_XX`` on *all* stored binary signatures and calls a sampl
 when ``y⁺ = M_XX ⊟ f⁺ ∈ X`` and ``y⁻ = W_XX ⊞ f⁻ ∈ X``. Read literally this almost never
 happens once a few signatures are stored: a memory shared by several signatures recalls a
 lattice (minimax) combination of them, which is almost never one of the stored signatures
-itself, so nearly every sample becomes an endmember (196 of the 200 PCA-20 feature vectors
-of GardensPoint ``day_left``, at every α). We keep the recall test but give each stored
-signature ``x^k`` its own pair of one-pattern memories (``recall="interval"``, the default):
-the sample is a noisy copy of endmember k when ``M_k ⊟ f⁺ = x^k`` and ``W_k ⊞ f⁻ = x^k``.
-For binary vectors this is ``f⁻ ≤ x^k ≤ f⁺`` (the sign interval of the sample contains the
-stored signature) plus the memories' own non-degeneracy (some component where ``f⁺`` equals
-``x^k``, and one where ``f⁻`` equals it). With one stored signature it is exactly the
-literal test. The literal reading is kept as ``recall="memory"`` for comparison.
-When several signatures pass, the sample belongs to the one nearest to its own signature
-``b(f)`` in Hamming distance (the earliest on ties).
+itself, so most samples become endmembers. Measured on PCA features of the 200 frames of
+GardensPoint ``day_left`` (see ``benchmarks/eiha_real_walk.py``): with 20 components the
+literal reading keeps 190–200 endmembers for every α ≤ 2.5 (110–113 once the lattice
+dependent ones are pruned), with 50 components 153–159 for every α ≤ 3, and it never
+lands in the thesis's range of 5–30 endmembers: its count falls from ~100+ straight to 1
+once α is so large that every sign interval is the whole cube.
+We keep the recall test but give each stored signature ``x^k`` its own pair of one-pattern
+memories (``recall="interval"``, the default): the sample is a noisy copy of endmember k
+when ``M_k ⊟ f⁺ = x^k`` and ``W_k ⊞ f⁻ = x^k``. For binary vectors this is ``f⁻ ≤ x^k ≤ f⁺``
+(the sign interval of the sample contains the stored signature) plus the memories' own
+non-degeneracy (some component where ``f⁺`` equals ``x^k``, and one where ``f⁻`` equals it).
+With one stored signature it is exactly the literal test. The literal reading is kept as
+``recall="memory"`` for comparison. When several signatures pass, the sample belongs to the
+one nearest to its own signature ``b(f)`` in Hamming distance (the earliest on ties).
 
 **"More extreme".** Steps 4(e)–(g) replace endmember ``e^k`` by ``f`` when ``f > e^k``
 (after ``y⁺`` matched) or ``f < e^k`` (after ``y⁻`` matched), componentwise; on real data
@@ -32,9 +36,12 @@ added), so a class of samples keeps its identity while its representative moves 
 **Lattice independence of the output.** The thesis calls the signature set "lattice
 independent" but nothing in A.1 guarantees that the output endmembers are. Theorem A.3.2
 says removing lattice dependent vectors keeps the fixed-point set, so ``EIHA`` (with
-``prune_dependent=True``) removes, one at a time and latest first, any endmember that is a
-fixed point of the LAAM of the others. On high-dimensional data this almost never fires; in
-low dimensions (where at most a handful of vectors can be lattice independent) it does.
+``prune_dependent=True``) keeps a lattice independent subset with the same LAAM: latest
+first, an endmember is dropped when every entry of ``W`` it attains is also attained by
+another kept one, and a final fixed-point test settles near-ties. With a few tens of
+endmembers in high dimension it removes nothing (a 230-d mixture at α ≥ 1.5); with many
+it removes a lot (411 → 114 at α = 0.5), and in low dimension, where only a handful of
+vectors can be lattice independent, it caps the count.
 
 **Online noise interval (A.2).** Printed as ``f⁺ = (f + αf > 0)``, ``f⁻ = (f − αf > 0)``:
 degenerate, since ``b((1 ± α) f)`` is ``b(f)`` for α < 1 and flips every sign for α > 1.
@@ -123,15 +130,30 @@ def _extent(F: np.ndarray, signatures: np.ndarray) -> np.ndarray:
     return (F * (2.0 * signatures - 1.0)).sum(axis=1)
 
 
-def _covered_by(sig: np.ndarray, plus: np.ndarray, minus: np.ndarray) -> np.ndarray:
-    """Per-signature memories recall ``sig`` from each row of ``plus`` and ``minus``.
+def _hamming(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamming distances between the 0/1 float32 rows of ``a`` and ``b``, shape (len a, len b).
 
-    ``M_k ⊟ f⁺ = x^k`` iff ``min_j (f⁺_j − x_j) = 0`` and ``W_k ⊞ f⁻ = x^k`` iff
-    ``max_j (f⁻_j − x_j) = 0``: for binary vectors, ``x ≤ f⁺`` with one equal component, and
-    ``f⁻ ≤ x`` with one equal component.
+    As two small float32 matrix products (exact: the counts stay far below 2**24).
     """
-    up = ((plus | ~sig).all(axis=1)) & ((plus == sig).any(axis=1))
-    down = ((~minus | sig).all(axis=1)) & ((minus == sig).any(axis=1))
+    return a @ (1.0 - b).T + (1.0 - a) @ b.T
+
+
+def _cover_matrix(sigs: np.ndarray, plus: np.ndarray, minus: np.ndarray) -> np.ndarray:
+    """Do the one-signature memories of each signature recall it from each sample?
+
+    Returns the (n_samples, n_signatures) boolean matrix of ``M_k ⊟ f⁺ = x^k`` and
+    ``W_k ⊞ f⁻ = x^k``. For binary vectors ``M_k ⊟ f⁺ = x^k + min_j (f⁺_j − x_j)`` equals
+    ``x^k`` iff ``x ≤ f⁺`` (no component with ``x = 1, f⁺ = 0``) and some component is
+    equal (Hamming distance below d); likewise ``W_k ⊞ f⁻ = x^k`` iff ``f⁻ ≤ x`` with one
+    equal component. Inputs are 0/1 arrays (bool or float32); counted with float32 matrix
+    products, exact for d < 2**24.
+    """
+    d = sigs.shape[1]
+    s = np.asarray(sigs, dtype=np.float32)
+    p = np.asarray(plus, dtype=np.float32)
+    q = np.asarray(minus, dtype=np.float32)
+    up = ((1.0 - p) @ s.T == 0) & (_hamming(p, s) < d)
+    down = (q @ (1.0 - s).T == 0) & (_hamming(q, s) < d)
     return up & down
 
 
@@ -150,22 +172,29 @@ def _induce_interval(
     "more extreme" samples are resolved afterwards, as a running maximum per signature.
     """
     n = F.shape[0]
-    sig_of = F > 0
+    # 0/1 float32 copies, made once: every coverage test is a pair of matrix products
+    sig_of = (F > 0).astype(np.float32)
+    plus = plus.astype(np.float32)
+    minus = minus.astype(np.float32)
     covered = np.zeros(n, dtype=bool)
     best_k = np.full(n, -1, dtype=np.intp)
     best_ham = np.full(n, np.iinfo(np.intp).max, dtype=np.intp)
 
-    def absorb(k: int, start: int) -> None:
-        sig = state.signatures[k]
-        ok = _covered_by(sig, plus[start:], minus[start:])
-        ham = (sig_of[start:] != sig).sum(axis=1)
-        better = ok & (ham < best_ham[start:])
-        best_k[start:][better] = k
-        best_ham[start:][better] = ham[better]
-        covered[start:] |= ok
+    def absorb(ks: slice, start: int) -> None:
+        sigs = state.signatures[ks]
+        if sigs.shape[0] == 0 or start >= n:
+            return
+        ok = _cover_matrix(sigs, plus[start:], minus[start:])  # (rows, signatures)
+        ham = _hamming(sig_of[start:], sigs.astype(np.float32)).astype(np.intp)
+        ham = np.where(ok, ham, np.iinfo(np.intp).max)
+        j = np.argmin(ham, axis=1)  # lowest signature index on ties
+        h = ham[np.arange(ham.shape[0]), j]
+        better = ok.any(axis=1) & (h < best_ham[start:])
+        best_k[start:][better] = ks.start + j[better]
+        best_ham[start:][better] = h[better]
+        covered[start:] |= ok.any(axis=1)
 
-    for k in range(state.size):
-        absorb(k, 0)
+    absorb(slice(0, state.size), 0)
     created_here: list[int] = []
     pos = 0
     while pos < n:
@@ -175,7 +204,7 @@ def _induce_interval(
         p = pos + int(free[0])
         state.add(F[p], int(rows[p]))
         created_here.append(p)
-        absorb(state.size - 1, p + 1)
+        absorb(slice(state.size - 1, state.size), p + 1)
         pos = p + 1
 
     # replacement: the strictly more extreme sample wins; earlier samples win ties
@@ -243,14 +272,19 @@ class EIHA(BaseEstimator):
 
     Parameters
     ----------
-    alpha : float, default 5.0
-        Noise correction gain α (the thesis's value, tables 2.1–2.5): a sample whose sign
-        interval ``[b(f − ασ), b(f + ασ)]`` is recalled as a stored signature is a noisy
-        copy of that endmember. Larger α, fewer endmembers. The count also grows with the
-        dimension: measured on PCA features of the real GardensPoint ``day_left`` walk (200
-        frames, mean over 10 seeds), the thesis's range of about 5–30 endmembers is reached
-        at α ≈ 1.5–2.5 with 20 components, 2.5–3 with 50 and 3–4 with 199; α = 5 on 199
-        components gives 3–4 (the thesis: 10–14 on 230 components of ~1000 frames).
+    alpha : float, default 3.0
+        Noise correction gain α: a sample whose sign interval ``[b(f − ασ), b(f + ασ)]``
+        is recalled as a stored signature is a noisy copy of that endmember. Larger α,
+        fewer endmembers; the count also grows with the dimension. The thesis used α = 5
+        and 6 (10–14 and 7–9 endmembers from 230 PCA coefficients of ~1000 frames) with its
+        own, unpublished, implementation of the recall test; the α scale of the reading
+        chosen here differs. Measured on PCA features of the real GardensPoint
+        ``day_left`` walk (200 frames, mean over 10 seeds): α = 1.5 / 2 / 2.5 / 3 / 4 / 5
+        give 27 / 12 / 5.6 / 3.3 / 1.4 / 1 endmembers with 20 components, 94 / 38 / 15 /
+        8.5 / 3.4 / 1 with 50, and 200 / 179 / 60 / 21 / 6.3 / 3.6 with 199. The default
+        α = 3 lands in the thesis's range of about 5–30 at 50 and 199 components and
+        finds the 8 of 8 endmembers of a 230-d synthetic mixture (``cinav reproduce``);
+        the thesis's α = 5 would give 1 endmember on 20–50 components.
     recall : {"interval", "memory"}, default "interval"
         ``"interval"``: one small memory per stored signature (module docstring);
         ``"memory"``: the literal reading with shared LAAMs over all signatures.
@@ -292,7 +326,7 @@ class EIHA(BaseEstimator):
 
     def __init__(
         self,
-        alpha: float = 5.0,
+        alpha: float = 3.0,
         *,
         recall: str = "interval",
         prune_dependent: bool = True,
@@ -397,6 +431,9 @@ class OnlineEIHA(BaseEstimator):
     noise : {"rms", "max"} or callable, default "rms"
         The scalar magnitude ``s(f)`` of each sample (module docstring: the printed
         ``f ± αf`` is degenerate). A callable takes an (n, d) array and returns n scales.
+        With ``"max"`` use α < 1: from α = 1 on, ``f + α·max|f| ≥ 0`` and
+        ``f − α·max|f| ≤ 0`` everywhere, every interval is the whole cube and the first
+        sample is the only endmember.
     recall : {"interval", "memory"}, default "interval"
         As in :class:`EIHA`.
 

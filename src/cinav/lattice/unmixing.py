@@ -27,7 +27,8 @@ def _check_method(method: object) -> str:
 def _ls(S: np.ndarray, X: np.ndarray) -> np.ndarray:
     # eq. A.5 solved by an orthogonal factorisation rather than forming (SᵀS)⁻¹: the same
     # answer when S has full column rank, the minimum-norm one when it has not
-    a, *_ = scipy.linalg.lstsq(S, X.T, check_finite=False)
+    # gelsy (complete orthogonal factorisation) is several times faster than the SVD driver
+    a, *_ = scipy.linalg.lstsq(S, X.T, check_finite=False, lapack_driver="gelsy")
     return a.T
 
 
@@ -41,7 +42,7 @@ def _sum_to_one(S: np.ndarray, X: np.ndarray) -> np.ndarray:
     K[:m, m] = 1.0
     K[m, :m] = 1.0
     rhs = np.vstack([S.T @ X.T, np.ones((1, X.shape[0]))])
-    sol, *_ = scipy.linalg.lstsq(K, rhs, check_finite=False)
+    sol, *_ = scipy.linalg.lstsq(K, rhs, check_finite=False, lapack_driver="gelsy")
     return sol[:m].T
 
 
@@ -132,7 +133,7 @@ class ConvexCoordinates(TransformerMixin, BaseEstimator):
         and ``random_state``; :func:`~cinav.lattice.laam_endmembers` with ``n_endmembers``;
         any object with ``fit(X)`` and an ``endmembers_`` attribute (cloned, then fitted);
         or a fixed (n_endmembers, n_features) array.
-    alpha : float, default 5.0
+    alpha : float, default 3.0
         EIHA's noise gain (only with ``"eiha"``).
     n_endmembers : int, default 10
         Only with ``"laam"``.
@@ -155,7 +156,7 @@ class ConvexCoordinates(TransformerMixin, BaseEstimator):
         self,
         endmembers: object = "eiha",
         *,
-        alpha: float = 5.0,
+        alpha: float = 3.0,
         n_endmembers: int = 10,
         method: str = "ls",
         random_state: int | np.random.Generator | None = None,
