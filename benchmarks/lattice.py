@@ -59,7 +59,8 @@ N_FEATURES = 230  # the thesis's number of PCA coefficients
 ONLINE_FEATURES = 100  # 10×10 DCT block
 ONLINE_ALPHA = 1.0
 N_STARTS = 5  # random first endmembers for the EIHA count spread
-EIHA_ALPHAS = (2.0, 3.0, EIHA().alpha)  # α = 3 gives ≈ 8 endmembers on the mixture below
+# α = 3 (the default) gives ≈ 8 endmembers on the mixture below; the thesis's α = 5 gives 1
+EIHA_ALPHAS = tuple(sorted({2.0, 3.0, 5.0, EIHA().alpha}))
 
 GOAL_EIHA_S = 0.100
 GOAL_MAX_PRODUCT_S = 0.050

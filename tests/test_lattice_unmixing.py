@@ -149,3 +149,14 @@ def test_convex_coordinates_errors():
         ConvexCoordinates(np.ones((2, 3))).fit(X)
     with pytest.raises(ConfigError, match="method"):
         ConvexCoordinates(method="bad").fit(X)
+
+
+def test_ill_conditioned_endmembers_take_the_orthogonal_path():
+    # two nearly equal endmembers: the normal equations are too ill-conditioned, the
+    # orthogonal factorisation still solves the problem
+    S = np.array([[1.0, 0.0, 0.0], [1.0, 1e-9, 0.0], [0.0, 0.0, 1.0]])
+    a = np.array([0.2, 0.3, 0.5])
+    for method in ("ls", "sum-to-one"):
+        got = unmix(a @ S, S, method)
+        np.testing.assert_allclose(got @ S, a @ S, atol=1e-9)
+    np.testing.assert_allclose(unmix(a @ S, S, "sum-to-one").sum(), 1.0, atol=1e-9)
