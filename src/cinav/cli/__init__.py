@@ -61,43 +61,21 @@ for _module in COMMAND_MODULES:
     importlib.import_module(f"{__name__}.{_module}").register(app)
 
 
-def _usage_error_types() -> tuple[type[BaseException], ...]:
-    """The exceptions click shows with usage and exits 2 (or their own exit code) for.
+def _exception_types(typer_name: str, click_name: str) -> tuple[type[BaseException], ...]:
+    """typer's own exception class, plus click's where the click package is installed.
 
-    typer ≥ 0.20 vendors click, and its usage errors derive from ``typer.TyperException``;
-    older typer uses the click package, whose errors derive from ``click.ClickException``.
+    typer ≥ 0.20 vendors click (its usage errors derive from ``typer.TyperException``); older
+    typer raises the click package's classes.
     """
     types: list[type[BaseException]] = []
-    if hasattr(typer, "TyperException"):
-        types.append(typer.TyperException)
+    if hasattr(typer, typer_name):
+        types.append(getattr(typer, typer_name))
     try:
-        import click
+        import click.exceptions
     except ImportError:
         pass
     else:
-        types.append(click.ClickException)
-    return tuple(types)
-
-
-def _abort_types() -> tuple[type[BaseException], ...]:
-    types: list[type[BaseException]] = [typer.Abort]
-    try:
-        import click
-    except ImportError:
-        pass
-    else:
-        types.append(click.exceptions.Abort)
-    return tuple(types)
-
-
-def _exit_types() -> tuple[type[BaseException], ...]:
-    types: list[type[BaseException]] = [typer.Exit]
-    try:
-        import click
-    except ImportError:
-        pass
-    else:
-        types.append(click.exceptions.Exit)
+        types.append(getattr(click.exceptions, click_name))
     return tuple(types)
 
 
@@ -128,15 +106,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CinavError as exc:
         print(f"cinav: error: {_one_line(exc)}", file=sys.stderr)
         return 1
-    except _exit_types() as exc:
+    except _exception_types("Exit", "Exit") as exc:
         return int(exc.exit_code)
-    except _abort_types():
+    except _exception_types("Abort", "Abort"):
         print("Aborted!", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("Aborted!", file=sys.stderr)
         return 130
-    except _usage_error_types() as exc:
+    except _exception_types("TyperException", "ClickException") as exc:
         show = getattr(exc, "show", None)
         if show is not None:
             show()
