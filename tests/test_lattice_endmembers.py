@@ -241,7 +241,7 @@ def test_online_noise_options():
 
 def test_online_feature_mismatch():
     model = OnlineEIHA().partial_fit(np.ones((3, 4)))
-    with pytest.raises(InputError, match=r"5 features.*had 4"):
+    with pytest.raises(InputError, match=r"5 features.*expecting 4"):
         model.partial_fit(np.ones((2, 5)))
 
 
@@ -314,3 +314,19 @@ def test_one_dimensional_data_keeps_one_endmember():
     model = EIHA(alpha=0.0, random_state=0).fit(X)
     assert model.n_endmembers_ == 1
     assert laam_endmembers(X, 1).shape == (1, 1)
+
+
+@pytest.mark.parametrize(
+    "est",
+    [EIHA(), OnlineEIHA()],
+    ids=["EIHA", "OnlineEIHA"],
+)
+def test_scikit_learn_estimator_checks(est):
+    # every check passes except one deliberate deviation: object arrays are a wrong dtype
+    # here (a CinavError naming the shape), not silently converted
+    from sklearn.utils.estimator_checks import check_estimator
+
+    failed = {
+        r["check_name"] for r in check_estimator(est, on_fail=None) if r["status"] == "failed"
+    }
+    assert failed <= {"check_dtype_object"}, failed

@@ -160,3 +160,14 @@ def test_ill_conditioned_endmembers_take_the_orthogonal_path():
         got = unmix(a @ S, S, method)
         np.testing.assert_allclose(got @ S, a @ S, atol=1e-9)
     np.testing.assert_allclose(unmix(a @ S, S, "sum-to-one").sum(), 1.0, atol=1e-9)
+
+
+def test_convex_coordinates_scikit_learn_checks():
+    from sklearn.utils.estimator_checks import check_estimator
+
+    res = check_estimator(ConvexCoordinates(alpha=1.0), on_fail=None)
+    failed = {r["check_name"] for r in res if r["status"] == "failed"}
+    assert failed <= {"check_dtype_object"}, failed
+    X = np.random.default_rng(0).normal(size=(30, 4))
+    with pytest.raises(InputError, match="has 3 features, but ConvexCoordinates is expecting 4"):
+        ConvexCoordinates(alpha=1.0).fit(X).transform(X[:, :3])

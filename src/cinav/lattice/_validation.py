@@ -31,19 +31,33 @@ def as_real_array(
         NaN or infinity.
     """
     dims = (ndim,) if isinstance(ndim, int) else tuple(ndim)
+    if hasattr(value, "tocsr") or type(value).__module__.startswith("scipy.sparse"):
+        raise InputError(
+            f"{name}: sparse input is not supported; convert it with .toarray() first"
+        )
     try:
         arr = np.asarray(value)
     except Exception as exc:  # ragged nested lists and the like
         raise InputError(f"{name}: cannot be read as an array ({exc})") from None
     if arr.dtype.kind not in "biuf":
+        extra = " (Complex data not supported)" if arr.dtype.kind == "c" else ""
         raise InputError(
-            f"{name}: expected a real numeric array, got dtype {arr.dtype} with shape {arr.shape}"
+            f"{name}: expected a real numeric array, got dtype {arr.dtype} with shape "
+            f"{arr.shape}{extra}"
         )
     if arr.ndim not in dims:
         want = " or ".join(f"{d}-D" for d in dims)
-        raise InputError(f"{name}: expected a {want} array, got shape {arr.shape}")
+        hint = ""
+        if arr.ndim == 1 and 2 in dims:
+            hint = "; Reshape your data with x.reshape(1, -1) for a single sample"
+        raise InputError(f"{name}: expected a {want} array, got shape {arr.shape}{hint}")
     if arr.size == 0 and not allow_empty:
-        raise InputError(f"{name}: expected a non-empty array, got shape {arr.shape}")
+        detail = ""
+        if arr.ndim == 2 and arr.shape[1] == 0:
+            detail = f": 0 feature(s) (shape={arr.shape}) while a minimum of 1 is required."
+        elif arr.ndim >= 1 and arr.shape[0] == 0:
+            detail = f": 0 sample(s) (shape={arr.shape}) while a minimum of 1 is required."
+        raise InputError(f"{name}: expected a non-empty array, got shape {arr.shape}{detail}")
     if arr.dtype != np.float32:
         arr = arr.astype(np.float64, copy=False)
     if not np.isfinite(arr).all():

@@ -461,9 +461,10 @@ class OnlineEIHA(BaseEstimator):
 
     def fit(self, X: object, y: object = None) -> OnlineEIHA:
         """Process the stream ``X`` from scratch. Returns ``self``."""
+        Xa = as_real_array("OnlineEIHA.fit: X", X, 2)
         for attr in ("_state", "n_samples_seen_", "n_features_in_"):
             self.__dict__.pop(attr, None)
-        return self.partial_fit(X)
+        return self.partial_fit(Xa)
 
     def partial_fit(self, X: object, y: object = None) -> OnlineEIHA:
         """Process the next samples of the stream (rows of ``X``, or one vector)."""
@@ -481,8 +482,9 @@ class OnlineEIHA(BaseEstimator):
             self.n_features_in_ = Xa.shape[1]
         elif Xa.shape[1] != state.d:
             raise InputError(
-                f"OnlineEIHA.partial_fit: X has {Xa.shape[1]} features (shape {Xa.shape}), "
-                f"the stream so far had {state.d}"
+                f"OnlineEIHA.partial_fit: X has {Xa.shape[1]} features, but OnlineEIHA is "
+                f"expecting {state.d} features as input (X has shape {Xa.shape}; the stream "
+                "so far had that many)"
             )
         s = np.asarray(scale(Xa), dtype=np.float64).reshape(-1)
         if s.shape != (Xa.shape[0],) or not np.isfinite(s).all():

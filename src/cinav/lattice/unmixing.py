@@ -223,4 +223,10 @@ class ConvexCoordinates(TransformerMixin, BaseEstimator):
 
             raise NotFittedError("ConvexCoordinates is not fitted yet; call fit(X) first")
         Xa = as_real_array("ConvexCoordinates.transform: X", X, 2)
+        if Xa.shape[1] != self.n_features_in_:
+            raise InputError(
+                f"ConvexCoordinates.transform: X has {Xa.shape[1]} features, but "
+                f"ConvexCoordinates is expecting {self.n_features_in_} features as input "
+                f"(X has shape {Xa.shape})"
+            )
         return unmix(Xa, self.endmembers_, method=self.method)
