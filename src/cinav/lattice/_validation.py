@@ -32,9 +32,7 @@ def as_real_array(
     """
     dims = (ndim,) if isinstance(ndim, int) else tuple(ndim)
     if hasattr(value, "tocsr") or type(value).__module__.startswith("scipy.sparse"):
-        raise InputError(
-            f"{name}: sparse input is not supported; convert it with .toarray() first"
-        )
+        raise InputError(f"{name}: sparse input is not supported; convert it with .toarray() first")
     try:
         arr = np.asarray(value)
     except Exception as exc:  # ragged nested lists and the like
