@@ -14,13 +14,12 @@ The appendix has no table of its own; its claims are demonstrated here on genera
 
 from __future__ import annotations
 
-import os
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from cinav.datasets.shared import shared_data
 from cinav.lattice import (
     EIHA,
     METHODS,
@@ -34,6 +33,7 @@ from cinav.lattice import (
     unmix,
 )
 from cinav.report.chapter import ChapterResult
+from cinav.report.markdown import table
 
 __all__ = ["run_lattice_chapter"]
 
@@ -198,21 +198,9 @@ def _online_section(rng: np.random.Generator, quick: bool) -> dict[str, Any]:
     return {"data": f"random-walk feature stream, {n} × {d}", "rows": rows}
 
 
-def _find_real_walk() -> Path | None:
-    env = os.environ.get("CINAV_SHARED_DATA")
-    here = Path(__file__).resolve()
-    roots = [Path(env)] if env else []
-    roots += [Path.cwd().parent / "shared" / "data", here.parents[3].parent / "shared" / "data"]
-    for root in roots:
-        walk = root / "places" / "gardens_point_walking" / "day_left"
-        if walk.is_dir() and any(walk.glob("*.jpg")):
-            return walk
-    return None
-
-
 def _real_walk_section(quick: bool) -> dict[str, Any]:
-    walk = _find_real_walk()
-    if walk is None:
+    walk = shared_data("places", "gardens_point_walking", "day_left")
+    if walk is None or not any(walk.glob("*.jpg")):
         return {"skipped": "GardensPoint day_left not found under ../shared/data (optional)"}
     from PIL import Image
     from sklearn.decomposition import PCA
@@ -249,22 +237,6 @@ def _real_walk_section(quick: bool) -> dict[str, Any]:
     }
 
 
-def _table(rows: list[dict[str, Any]], cols: list[tuple[str, str]]) -> str:
-    def fmt(v: Any) -> str:
-        if v is None:
-            return "—"
-        if isinstance(v, bool):
-            return "yes" if v else "no"
-        if isinstance(v, float):
-            return f"{v:.3g}" if abs(v) < 1e4 else f"{v:.3e}"
-        return str(v)
-
-    head = "| " + " | ".join(title for _, title in cols) + " |"
-    sep = "|" + "|".join("---" for _ in cols) + "|"
-    body = ["| " + " | ".join(fmt(r.get(key)) for key, _ in cols) + " |" for r in rows]
-    return "\n".join([head, sep, *body])
-
-
 def _summary(res: dict[str, Any]) -> str:
     out = ["## Lattice computing (thesis appendix A)", ""]
     r = res["recall"]
@@ -273,7 +245,7 @@ def _summary(res: dict[str, Any]) -> str:
         "patterns)",
         f"Thesis: {r['thesis']}.",
         "",
-        _table(
+        table(
             r["rows"],
             [
                 ("patterns", "stored"),
@@ -293,7 +265,7 @@ def _summary(res: dict[str, Any]) -> str:
         f"### A.4 EIHA: endmember count against α ({e['data']}; {e['seeds']} seeds)",
         f"Thesis: {e['thesis']}.",
         "",
-        _table(
+        table(
             e["rows"],
             [
                 ("alpha", "α"),
@@ -316,7 +288,7 @@ def _summary(res: dict[str, Any]) -> str:
         out += [
             f"### A.4 EIHA on a real walk ({w['data']}; {w['seeds']} seeds)",
             "",
-            _table(
+            table(
                 w["rows"],
                 [
                     ("pca_components", "PCA"),
@@ -335,7 +307,7 @@ def _summary(res: dict[str, Any]) -> str:
         f"### A.2 Unmixing ({u['data']})",
         f"Thesis: {u['thesis']}.",
         "",
-        _table(
+        table(
             u["rows"],
             [
                 ("endmembers", "endmembers"),
@@ -355,7 +327,7 @@ def _summary(res: dict[str, Any]) -> str:
         f"### A.6 Endmembers from the LAAM matrix ({la['data']})",
         "Thesis table 2.6 used 5–30 endmembers from algorithm A.3.",
         "",
-        _table(
+        table(
             la["rows"],
             [
                 ("n_endmembers", "endmembers"),
@@ -371,7 +343,7 @@ def _summary(res: dict[str, Any]) -> str:
     out += [
         f"### A.5 On-line EIHA ({o['data']})",
         "",
-        _table(
+        table(
             o["rows"],
             [
                 ("alpha", "α"),
