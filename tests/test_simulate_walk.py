@@ -164,3 +164,17 @@ def test_short_travels_and_bad_arguments():
         simulate_walk(2, "unused", travels=0)
     with pytest.raises(ConfigError):
         OpticalWalkConfig(corner_radius_m=(0.5, 0.2))
+
+
+def test_walk_positions_put_travels_in_the_plan_frame(tmp_path):
+    from cinav.datasets.optical_walk import read_walk
+    from cinav.simulate.optical_walk import simulate_travel, simulate_walk
+
+    simulate_walk(1, tmp_path / "w", travels=2, seed=0, max_frames=30)
+    walk = read_walk(tmp_path / "w")
+    for i in range(2):
+        plan = simulate_travel(1, i + 1, 0, max_frames=30).world_poses[:, :2] * 1000.0
+        np.testing.assert_allclose(walk.positions(i), plan, atol=0.01)  # written to 1 µm
+        assert np.abs(walk.positions(i, "odometry") - plan).max() > 0.1  # odometry drifts
+    (tmp_path / "w" / "walk.json").unlink()
+    np.testing.assert_allclose(walk.positions(0)[0], [0.0, 0.0])  # start frames taken as one

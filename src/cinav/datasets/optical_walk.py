@@ -231,6 +231,56 @@ class OpticalWalk:
     def __len__(self) -> int:
         return len(self.travels)
 
+    def positions(self, index: int | str, source: str = "best") -> np.ndarray:
+        """Positions (n, 2), mm, of a travel's frames for ground truth across travels.
+
+        Parameters
+        ----------
+        index : int or str
+            The travel (as for ``walk[index]``).
+        source : {"best", "true", "odometry"}
+            ``"true"``: ``poses_true.txt`` (simulated travels); ``"odometry"``:
+            ``posiciones.txt``, as the thesis did (2.4: "ground truth = nearest landmark by
+            odometry"); ``"best"``: the true poses when the travel has them, else odometry.
+
+        Notes
+        -----
+        Each travel's poses are in its own start frame. When the walk folder has a
+        ``walk.json`` written by :func:`cinav.simulate.optical_walk.simulate_walk`, its
+        ``start_pose_in_plan`` puts every travel in the building's common frame; otherwise
+        the start frames are taken as one (the thesis's assumption: every travel starts at
+        the same place, facing the same way).
+        """
+        travel = self[index]
+        if source not in ("best", "true", "odometry"):
+            raise DatasetError(f"positions: source must be best, true or odometry, got {source!r}")
+        if source == "true" and travel.true_poses is None:
+            raise DatasetError(f"{travel.folder}: no {TRUE_POSES_FILE} (not a simulated travel)")
+        use_true = source == "true" or (source == "best" and travel.true_poses is not None)
+        poses = travel.true_poses if use_true else travel.odometry
+        start = self._start_in_plan(travel.name)
+        if start is None:
+            return np.array(poses[:, :2], dtype=np.float64)
+        x0, y0, t0 = start[0], start[1], np.radians(start[2])
+        c, s_ = np.cos(t0), np.sin(t0)
+        x, y = poses[:, 0], poses[:, 1]
+        return np.column_stack([x0 + c * x - s_ * y, y0 + s_ * x + c * y])
+
+    def _start_in_plan(self, name: str) -> list[float] | None:
+        meta_path = self.folder / "walk.json"
+        if not meta_path.is_file():
+            return None
+        import json
+
+        try:
+            meta = json.loads(meta_path.read_text(encoding="utf-8"))
+            for t in meta.get("travels", []):
+                if t.get("folder") == name and "start_pose_in_plan" in t:
+                    return [float(v) for v in t["start_pose_in_plan"]]
+        except (ValueError, TypeError, AttributeError) as exc:
+            raise DatasetError(f"{meta_path}: not a valid walk.json ({exc})") from None
+        return None
+
     def __getitem__(self, key) -> OpticalTravel:
         if isinstance(key, str):
             for travel in self.travels:
