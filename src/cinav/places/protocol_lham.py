@@ -1,0 +1,272 @@
+"""The thesis's protocol for the dual-LHAM view memory (section 2.3.2), and traversal matching.
+
+Map from the first travel of a walk (fixed 60 cm odometry spacing, or unsupervised), then
+localise every frame of the other travels; ground truth = the stored map position nearest
+to the frame's position. Reports per travel the fractions correct / wrong / multiple / none
+of the XOR rule (thesis: 85–90 % correct, 1–10 % wrong, ~10 % multiple) and views/s.
+
+:func:`match_traversals` runs the same memory on frame-aligned real traversals (e.g.
+GardensPoint walking), so that recall@1 within ±k frames can be computed.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from cinav.errors import ConfigError, InputError
+from cinav.places.baselines import prepare_frames
+from cinav.places.view_memory import (
+    NONE,
+    DualLHAMMemory,
+    map_fixed_spacing,
+    map_unsupervised,
+    outcome_fractions,
+    staircase,
+    xor_outcomes,
+)
+
+__all__ = [
+    "MATCH_MODES",
+    "LHAMProtocolConfig",
+    "LHAMProtocolResult",
+    "LHAMTravelResult",
+    "match_traversals",
+    "run_lham_protocol",
+]
+
+#: decision rules of :func:`match_traversals`
+MATCH_MODES = ("xor", "best", "rank")
+
+
+@dataclass
+class LHAMProtocolConfig:
+    """Parameters of :func:`run_lham_protocol`; defaults are the thesis's (section 2.3).
+
+    ``map_mode``: ``"fixed"`` (a view every ``spacing_mm`` of odometry, 600 mm) or
+    ``"unsupervised"``; ``map_travel``: index of the map travel; ``query_travels``: indices
+    of the localised travels (None: all others); ``max_frames``: use only the first frames
+    of each travel. The memory parameters are those of
+    :class:`~cinav.places.view_memory.DualLHAMMemory`.
+    """
+
+    map_mode: str = "fixed"
+    spacing_mm: float = 600.0
+    map_travel: int = 0
+    query_travels: Sequence[int] | None = None
+    tolerance: float = 0.0
+    luminosity_tolerance: float | None = 30.0
+    blob_size: int = 3
+    downsample: int = 2
+    spot_margin: int = 0
+    max_frames: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.map_mode not in ("fixed", "unsupervised"):
+            raise ConfigError(
+                f"LHAMProtocolConfig: map_mode must be 'fixed' or 'unsupervised', got "
+                f"{self.map_mode!r}"
+            )
+
+    def memory(self) -> DualLHAMMemory:
+        return DualLHAMMemory(
+            tolerance=self.tolerance,
+            luminosity_tolerance=self.luminosity_tolerance,
+            blob_size=self.blob_size,
+            downsample=self.downsample,
+            spot_margin=self.spot_margin,
+        )
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        if d["query_travels"] is not None:
+            d["query_travels"] = list(d["query_travels"])
+        return d
+
+
+@dataclass
+class LHAMTravelResult:
+    """One localised travel: XOR outcome fractions, staircase, ranking accuracy, speed."""
+
+    name: str
+    n_frames: int
+    fractions: dict[str, float]
+    rank1_correct: float  # least-violation top-1 == ground truth (no XOR)
+    views_per_s: float
+    staircase: np.ndarray = field(repr=False)
+    truth: np.ndarray = field(repr=False)  # ground-truth position, 0-based
+
+    def as_dict(self) -> dict:
+        return {
+            "name": self.name,
+            "n_frames": self.n_frames,
+            "fractions": dict(self.fractions),
+            "rank1_correct": self.rank1_correct,
+            "views_per_s": self.views_per_s,
+            "staircase": self.staircase.tolist(),
+            "truth": self.truth.tolist(),
+        }
+
+
+@dataclass
+class LHAMProtocolResult:
+    """The map (frame indices of the map travel) and one result per localised travel."""
+
+    config: LHAMProtocolConfig
+    map_travel: str
+    map_indices: np.ndarray
+    travels: list[LHAMTravelResult]
+
+    def as_dict(self) -> dict:
+        return {
+            "config": self.config.as_dict(),
+            "map_travel": self.map_travel,
+            "map_indices": self.map_indices.tolist(),
+            "travels": [t.as_dict() for t in self.travels],
+        }
+
+
+def _frames(travel, limit: int | None) -> list[np.ndarray]:
+    n = len(travel) if limit is None else min(len(travel), int(limit))
+    return [travel[j] for j in range(n)]
+
+
+def run_lham_protocol(walk, config: LHAMProtocolConfig | None = None) -> LHAMProtocolResult:
+    """Map from one travel of an optical walk and localise every frame of the others.
+
+    Parameters
+    ----------
+    walk : cinav.datasets.optical_walk.OpticalWalk
+        Needs ``walk[i]`` (frames, ``.odometry``) and ``walk.positions(i)`` (mm, a common
+        frame) for the ground truth.
+    config : LHAMProtocolConfig, optional
+
+    Returns
+    -------
+    LHAMProtocolResult
+
+    Notes
+    -----
+    Thesis section 2.3.2: the map is built on the first travel (views every 60 cm by
+    odometry), travels 2–6 are localised. Ground truth of a frame = the map position nearest
+    to its true position. Views/s counts binarisation and recall of every query frame.
+    """
+    cfg = config or LHAMProtocolConfig()
+    n_trav = len(walk)
+    if not 0 <= cfg.map_travel < n_trav:
+        raise ConfigError(f"run_lham_protocol: map_travel {cfg.map_travel} of {n_trav} travels")
+    queries = (
+        [i for i in range(n_trav) if i != cfg.map_travel]
+        if cfg.query_travels is None
+        else list(cfg.query_travels)
+    )
+    mem = cfg.memory()
+    mtrav = walk[cfg.map_travel]
+    mframes = _frames(mtrav, cfg.max_frames)
+    if cfg.map_mode == "fixed":
+        odo = np.asarray(mtrav.odometry)[: len(mframes)]
+        idx = map_fixed_spacing(mem, mframes, odo, cfg.spacing_mm)
+    else:
+        idx = map_unsupervised(mem, mframes)
+    map_pos = np.asarray(walk.positions(cfg.map_travel), dtype=np.float64)[idx, :2]
+    results = []
+    for q in queries:
+        trav = walk[q]
+        frames = _frames(trav, cfg.max_frames)
+        pos = np.asarray(walk.positions(q), dtype=np.float64)[: len(frames), :2]
+        truth = np.argmin(np.linalg.norm(pos[:, None] - map_pos[None], axis=2), axis=1)
+        t0 = time.perf_counter()
+        enc = [mem.encode(f) for f in frames]
+        R = mem.recognise_many(enc)
+        dt = time.perf_counter() - t0
+        top = np.array([np.argmin(mem.violations(e)) for e in enc])
+        results.append(
+            LHAMTravelResult(
+                name=str(getattr(trav, "name", q)),
+                n_frames=len(frames),
+                fractions=outcome_fractions(xor_outcomes(R, truth)),
+                rank1_correct=float(np.mean(top == truth)),
+                views_per_s=len(frames) / dt if dt > 0 else float("inf"),
+                staircase=staircase(R),
+                truth=truth,
+            )
+        )
+    return LHAMProtocolResult(cfg, str(getattr(mtrav, "name", cfg.map_travel)), idx, results)
+
+
+def match_traversals(
+    reference_frames: Sequence[np.ndarray],
+    query_frames: Sequence[np.ndarray],
+    *,
+    mode: str = "xor",
+    tolerance: float = 0.0,
+    step: int = 1,
+    size: tuple[int, int] | None = (628, 242),
+    luminosity_tolerance: float | None = None,
+    blob_size: int = 3,
+    downsample: int = 2,
+    spot_margin: int = 0,
+) -> np.ndarray:
+    """The recognised reference frame of every query frame (frame-aligned traversals).
+
+    Parameters
+    ----------
+    reference_frames, query_frames : sequences of images (gray or RGB)
+        Every ``step``-th reference frame is stored as a pair of dual LHAMs.
+    mode : {"xor", "best", "rank"}
+        ``"xor"``: the thesis's rule, the one recognising reference, −1 when none and −2
+        when several answer; ``"best"``: among the recognising references the one of least
+        violation (−1 when none); ``"rank"``: the reference of least violation whatever the
+        tolerance (a ranking, the fallback for real data where strict recall says "none").
+    tolerance, luminosity_tolerance, blob_size, downsample, spot_margin
+        See :class:`~cinav.places.view_memory.DualLHAMMemory`. The luminosity gate is off
+        by default because day/night pairs differ in luminosity.
+    size : (width, height) or None
+        Frames are converted to gray and resized (area average) to this size first; the
+        thesis's 628×242 by default.
+
+    Returns
+    -------
+    ndarray of int64, shape (len(query_frames),)
+        Indices into ``reference_frames`` (not into the stored subset), or −1 / −2.
+    """
+    if mode not in MATCH_MODES:
+        raise ConfigError(f"match_traversals: mode must be one of {MATCH_MODES}, got {mode!r}")
+    if int(step) < 1:
+        raise ConfigError(f"match_traversals: step must be ≥ 1, got {step!r}")
+    if len(reference_frames) == 0 or len(query_frames) == 0:
+        raise InputError("match_traversals: no reference or no query frames")
+    ref_ids = np.arange(0, len(reference_frames), int(step))
+    if size is not None:
+        ref = prepare_frames([reference_frames[int(i)] for i in ref_ids], size)
+        qry = prepare_frames(list(query_frames), size)
+    else:
+        ref = [reference_frames[int(i)] for i in ref_ids]
+        qry = list(query_frames)
+    mem = DualLHAMMemory(
+        tolerance=tolerance,
+        luminosity_tolerance=luminosity_tolerance,
+        blob_size=blob_size,
+        downsample=downsample,
+        spot_margin=spot_margin,
+    ).fit(ref)
+    out = np.empty(len(qry), dtype=np.int64)
+    for i, f in enumerate(qry):
+        e = mem.encode(f)
+        if mode == "xor":
+            k = mem.localise(e)
+            out[i] = ref_ids[k] if k >= 0 else k
+            continue
+        v = mem.violations(e)
+        if mode == "best":
+            r = mem.recognise(e)
+            if not r.any():
+                out[i] = NONE
+                continue
+            v = np.where(r, v, np.inf)
+        k = int(np.argmin(v))
+        out[i] = ref_ids[k] if np.isfinite(v[k]) else NONE
+    return out
