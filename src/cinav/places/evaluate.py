@@ -1,0 +1,197 @@
+"""One entry point for every place-recognition method on frame-aligned traversals.
+
+``evaluate_traversals(reference, query, method=...)`` runs a method of chapter 2 (or one of
+the illumination-robust additions) with the reference traversal as the map and scores it
+by recall@1: a query frame i is correct when the recognised reference frame is within
+``tolerance`` frames of i. This is what ``cinav places evaluate --reference --query`` calls.
+
+Methods
+-------
+``lham``        dual-LHAM view memory, the thesis's XOR rule, strict recall (2.3)
+``lham-rank``   the same memories, the reference of least violation (a ranking)
+``convex``      convex coordinates: PCA → EIHA → unmixing → k-NN over landmarks (2.4)
+``pca``         PCA coefficients → k-NN over landmarks (2.4's baseline)
+``dct-online``  10×10 DCT, on-line EIHA landmarks, nearest landmark (2.5)
+``dct``, ``pixels``, ``patchnorm``, ``hog``
+                nearest reference frame in that feature space (``hog`` and ``patchnorm``
+                are the illumination-robust features the thesis's conclusion asks for)
+
+Filters: ``vote`` (the thesis's voting filter over the recognised indices, section 2.5)
+for every method; ``sequence`` (SeqSLAM-style sequence matching on the feature distance
+matrix) for the feature methods.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from cinav.errors import ConfigError, InputError
+
+__all__ = ["FEATURE_METHODS", "METHODS", "EvaluationResult", "evaluate_traversals"]
+
+FEATURE_METHODS = ("dct", "pixels", "patchnorm", "hog")
+
+
+def _lham(ref, query, **kw):
+    from cinav.places.protocol_lham import match_traversals
+
+    return match_traversals(ref, query, mode="xor", **kw)
+
+
+def _lham_rank(ref, query, **kw):
+    from cinav.places.protocol_lham import match_traversals
+
+    return match_traversals(ref, query, mode="rank", **kw)
+
+
+def _convex(ref, query, **kw):
+    from cinav.places.protocol_convex import match_traversals
+
+    return match_traversals(ref, query, method="convex", **kw)
+
+
+def _pca(ref, query, **kw):
+    from cinav.places.protocol_convex import match_traversals
+
+    return match_traversals(ref, query, method="pca", **kw)
+
+
+def _dct_online(ref, query, *, alpha: float = 0.5, size=(157, 61), **kw):
+    # the recognised landmark stands for its own view: its frame index in the reference
+    from cinav.places.baselines import prepare_frames
+    from cinav.places.online import OnlineLandmarks
+
+    if kw:
+        raise ConfigError(f"dct-online: unknown options {sorted(kw)}")
+    R, Q = prepare_frames(ref, size=size), prepare_frames(query, size=size)
+    model = OnlineLandmarks(alpha=alpha, feature="dct").fit(R)
+    return model.landmark_indices_[model.predict(Q)]
+
+
+def _feature(name: str) -> Callable[..., np.ndarray]:
+    def run(ref, query, *, filter: str | None = None, **kw):
+        from cinav.places.protocol_online import match_traversals
+
+        return match_traversals(ref, query, feature=name, filter=filter, **kw)
+
+    run.__name__ = f"_{name}"
+    return run
+
+
+#: method name → matcher(reference_frames, query_frames, **options) → recognised indices
+METHODS: dict[str, Callable[..., np.ndarray]] = {
+    "lham": _lham,
+    "lham-rank": _lham_rank,
+    "convex": _convex,
+    "pca": _pca,
+    "dct-online": _dct_online,
+    **{name: _feature(name) for name in FEATURE_METHODS},
+}
+
+
+@dataclass
+class EvaluationResult:
+    """Outcome of :func:`evaluate_traversals` (JSON-ready via :meth:`as_dict`)."""
+
+    method: str
+    filter: str | None
+    tolerance: int
+    recall_at_1: float
+    n_queries: int
+    n_reference: int
+    ms_per_query: float
+    answered: float  # fraction of queries with a recognition (≥ 0)
+    predictions: list[int] = field(repr=False, default_factory=list)
+    options: dict[str, Any] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "method": self.method,
+            "filter": self.filter,
+            "tolerance": self.tolerance,
+            "recall_at_1": self.recall_at_1,
+            "n_queries": self.n_queries,
+            "n_reference": self.n_reference,
+            "ms_per_query": self.ms_per_query,
+            "answered": self.answered,
+            "options": self.options,
+            "predictions": self.predictions,
+        }
+
+
+def evaluate_traversals(
+    reference: Sequence[np.ndarray],
+    query: Sequence[np.ndarray],
+    *,
+    method: str = "hog",
+    filter: str | None = None,
+    tolerance: int = 2,
+    **options: Any,
+) -> EvaluationResult:
+    """Recognise every query frame among the reference frames and score recall@1.
+
+    Parameters
+    ----------
+    reference, query : sequences of 2-D (or RGB) frames, frame-aligned
+        Query frame i shows the place of reference frame i.
+    method : str
+        A key of :data:`METHODS` (module docstring).
+    filter : {None, "vote", "sequence"}
+    tolerance : int
+        A query i is correct when its recognised reference index j has ``|i − j| ≤
+        tolerance``; "none" (−1) and "multiple" (−2) answers are wrong.
+    **options
+        Passed to the method's matcher.
+
+    Returns
+    -------
+    EvaluationResult
+    """
+    if method not in METHODS:
+        raise ConfigError(f"method must be one of {sorted(METHODS)}, got {method!r}")
+    if filter not in (None, "vote", "sequence"):
+        raise ConfigError(f"filter must be vote, sequence or none, got {filter!r}")
+    if filter == "sequence" and method not in FEATURE_METHODS:
+        raise ConfigError(
+            f"the sequence filter needs a feature distance matrix; it works with "
+            f"{', '.join(FEATURE_METHODS)}, not {method!r}"
+        )
+    if len(reference) != len(query):
+        raise InputError(
+            f"frame-aligned traversals must have equal lengths: reference {len(reference)}, "
+            f"query {len(query)} frames"
+        )
+    if isinstance(tolerance, bool) or int(tolerance) < 0:
+        raise ConfigError(f"tolerance must be an integer ≥ 0, got {tolerance!r}")
+    t0 = time.perf_counter()
+    if method in FEATURE_METHODS:
+        pred = METHODS[method](reference, query, filter=filter, **options)
+    else:
+        pred = np.asarray(METHODS[method](reference, query, **options))
+        if filter == "vote":
+            from cinav.places.filters import vote_filter
+
+            answered = pred >= 0
+            pred = pred.copy()
+            if answered.any():
+                pred[answered] = vote_filter(pred[answered].astype(np.intp))
+    seconds = time.perf_counter() - t0
+    pred = np.asarray(pred, dtype=np.intp)
+    ok = (pred >= 0) & (np.abs(pred - np.arange(pred.size)) <= int(tolerance))
+    return EvaluationResult(
+        method=method,
+        filter=filter,
+        tolerance=int(tolerance),
+        recall_at_1=float(ok.mean()),
+        n_queries=int(pred.size),
+        n_reference=len(reference),
+        ms_per_query=1000.0 * seconds / max(1, pred.size),
+        answered=float((pred >= 0).mean()),
+        predictions=pred.tolist(),
+        options={k: v for k, v in options.items() if isinstance(v, (int, float, str, bool))},
+    )
