@@ -74,11 +74,12 @@ def test_cli_evaluate_traversals(tmp_path, capsys):
 def test_cli_protocol_on_a_simulated_walk(tmp_path):
     from cinav.simulate.optical_walk import simulate_walk
 
-    simulate_walk(1, tmp_path / "w", travels=2, seed=0, max_frames=60)
+    simulate_walk(1, tmp_path / "w", travels=2, seed=0, max_frames=150)
     out = tmp_path / "p.json"
     assert main(["places", "evaluate", str(tmp_path / "w"), "--protocol", "online",
                  "--json", str(out)]) == 0  # fmt: skip
     d = json.loads(out.read_text())
-    assert len(d["raw_rates"]) == 2 and d["raw_rates"][1] > 1.0 / d["n_landmarks"]
+    assert len(d["raw_rates"]) == 2 and d["n_landmarks"] >= 3
+    assert d["raw_rates"][1] > 2.0 / d["n_landmarks"]
     assert main(["places", "evaluate", str(tmp_path / "w"), "--protocol", "maze"]) == 1
     assert main(["places", "evaluate", "--protocol", "online"]) == 1
