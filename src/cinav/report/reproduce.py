@@ -41,6 +41,7 @@ ChapterFunction = Callable[..., ChapterResult]
 CHAPTERS: dict[str, str] = {
     "lattice": "cinav.report.lattice_chapter:run_lattice_chapter",
     "optical-walks": "cinav.report.optical_walks_chapter:run_optical_walks_chapter",
+    "places": "cinav.report.places_chapter:run_places_chapter",
 }
 """Chapter name → ``"module:function"``, in the order a full run takes them.
 

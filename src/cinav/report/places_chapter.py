@@ -1,0 +1,190 @@
+"""``cinav reproduce`` chapter: topological visual localisation (thesis chapter 2).
+
+On simulated walks (written in the thesis's format to a temporary folder and read back):
+the dual-LHAM protocol of 2.3, tables 2.1–2.6 of 2.4 (convex coordinates, PCA, LAAM
+endmembers) and tables 2.7–2.8 of 2.5 (on-line EIHA landmarks, voting filter), each beside
+the thesis's numbers. With GardensPoint under ``../shared/data`` (or
+``$CINAV_SHARED_DATA``): recall@1 within ±2 frames of every method, with and without
+filters, for day_left→day_right and day_right→night_right.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from cinav.datasets.shared import shared_data
+from cinav.report.chapter import ChapterResult
+from cinav.report.markdown import table
+
+__all__ = ["run_places_chapter"]
+
+THESIS_LHAM = "85–90 % correct, 1–10 % wrong, ~10 % multiple (2.3.2)"
+
+#: (method, filter) pairs evaluated on GardensPoint; quick mode keeps the first five
+GP_RUNS: tuple[tuple[str, str | None], ...] = (
+    ("hog", "sequence"),
+    ("dct", None),
+    ("pca", None),
+    ("convex", None),
+    ("lham-rank", None),
+    ("lham", None),
+    ("dct-online", None),
+    ("pixels", None),
+    ("patchnorm", None),
+    ("hog", None),
+    ("dct", "sequence"),
+    ("patchnorm", "sequence"),
+    ("hog", "vote"),
+    ("pca", "vote"),
+)
+
+
+def _demote(markdown: str, levels: int = 3) -> str:
+    """Push a protocol's own headings below the chapter's (``#`` → ``####``)."""
+    return "\n".join(
+        "#" * levels + line if line.startswith("#") else line for line in markdown.splitlines()
+    )
+
+
+def _lham_rows(res) -> list[dict[str, Any]]:
+    rows = []
+    for t in res.as_dict()["travels"]:
+        row = {"travel": t["name"]}
+        row |= t.get("fractions", {})
+        row["rank1_correct"] = t.get("rank1_correct")
+        row["views_per_s"] = t.get("views_per_s")
+        rows.append(row)
+    return rows
+
+
+def _walk_sections(walk_no: int, folder: Path, quick: bool, seed: int) -> dict[str, Any]:
+    from cinav.datasets.optical_walk import read_walk
+    from cinav.places.protocol_convex import ConvexProtocolConfig, run_convex_protocol
+    from cinav.places.protocol_lham import LHAMProtocolConfig, run_lham_protocol
+    from cinav.places.protocol_online import run_online_protocol
+    from cinav.simulate.optical_walk import simulate_walk
+
+    travels, max_frames = (3, 150) if quick else (6, None)
+    simulate_walk(walk_no, folder, travels=travels, seed=seed, max_frames=max_frames)
+    walk = read_walk(folder)
+    out: dict[str, Any] = {}
+    t0 = time.perf_counter()
+    strict = run_lham_protocol(walk, LHAMProtocolConfig())
+    tolerant = run_lham_protocol(walk, LHAMProtocolConfig(tolerance=0.5))
+    out["lham"] = {
+        "strict": _lham_rows(strict),
+        "tolerance_0.5": _lham_rows(tolerant),
+        "seconds": time.perf_counter() - t0,
+    }
+    t0 = time.perf_counter()
+    cfg = ConvexProtocolConfig(n_runs=3 if quick else 10, seed=seed)
+    convex = run_convex_protocol(walk, cfg)
+    out["convex"] = convex.as_dict() | {"seconds": time.perf_counter() - t0}
+    out["convex_markdown"] = _demote(convex.to_markdown())
+    t0 = time.perf_counter()
+    online = run_online_protocol(walk, path=walk_no)
+    out["online"] = online.as_dict() | {"seconds": time.perf_counter() - t0}
+    out["online_markdown"] = _demote(online.to_markdown())
+    return out
+
+
+def _gardens_point(quick: bool) -> dict[str, Any]:
+    root = shared_data("places", "gardens_point_walking")
+    if root is None or not (root / "day_left").is_dir():
+        return {"skipped": "GardensPoint not found under ../shared/data (optional)"}
+    from cinav.datasets.image_sequence import read_traversals
+    from cinav.places.evaluate import evaluate_traversals
+
+    trav = read_traversals(root)
+    frames = {n: trav[n].to_array() for n in ("day_left", "day_right", "night_right")}
+    pairs = (("day_left", "day_right"), ("day_right", "night_right"))
+    rows = []
+    for method, flt in GP_RUNS[:5] if quick else GP_RUNS:
+        row: dict[str, Any] = {"method": method, "filter": flt or "—"}
+        for ref, qry in pairs:
+            r = evaluate_traversals(frames[ref], frames[qry], method=method, filter=flt)
+            row[f"{ref}→{qry}"] = r.recall_at_1
+            row[f"{ref}→{qry} ms"] = r.ms_per_query
+        rows.append(row)
+    return {"root": str(root), "tolerance": 2, "rows": rows}
+
+
+def run_places_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResult:
+    """Run the chapter-2 experiments; see the module docstring.
+
+    ``quick``: walk 1 only, 3 travels of 150 frames, 3 EIHA runs, five GardensPoint methods.
+    Full: walks 1 and 4 (constant and changing light), six full travels, 10 EIHA runs.
+    """
+    walks = (1,) if quick else (1, 4)
+    results: dict[str, Any] = {}
+    md = ["## Topological visual localisation (thesis chapter 2)", ""]
+    with tempfile.TemporaryDirectory(prefix="cinav-places-") as tmp:
+        for w in walks:
+            sec = _walk_sections(w, Path(tmp) / f"walk{w:02d}", quick, seed)
+            results[f"walk_{w:02d}"] = {k: v for k, v in sec.items() if not k.endswith("_markdown")}
+            lham_rows = [{"recall": "strict", **r} for r in sec["lham"]["strict"]] + [
+                {"recall": "tolerance 0.5", **r} for r in sec["lham"]["tolerance_0.5"]
+            ]
+            md += [
+                f"### Simulated walk {w:02d}",
+                "",
+                f"**2.3 dual-LHAM view memory** (map: a view every 60 cm of travel 1). "
+                f"Thesis: {THESIS_LHAM}.",
+                "",
+                table(
+                    lham_rows,
+                    [
+                        ("recall", "recall"),
+                        ("travel", "travel"),
+                        ("correct", "correct"),
+                        ("wrong", "wrong"),
+                        ("multiple", "multiple"),
+                        ("none", "none"),
+                        ("rank1_correct", "least-violation top-1"),
+                        ("views_per_s", "views/s"),
+                    ],
+                ),
+                "",
+                "**2.4 convex coordinates** (tables 2.1–2.6)",
+                "",
+                sec["convex_markdown"],
+                "",
+                "**2.5 unsupervised landmarks** (tables 2.7–2.8)",
+                "",
+                sec["online_markdown"],
+                "",
+            ]
+    gp = _gardens_point(quick)
+    results["gardens_point"] = gp
+    if "skipped" in gp:
+        md += ["### GardensPoint", f"Skipped: {gp['skipped']}.", ""]
+    else:
+        cols = [("method", "method"), ("filter", "filter")]
+        for pair in ("day_left→day_right", "day_right→night_right"):
+            cols += [(pair, f"{pair} recall@1"), (f"{pair} ms", "ms/query")]
+        best = {
+            pair: max(r[pair] for r in gp["rows"])
+            for pair in ("day_left→day_right", "day_right→night_right")
+        }
+        md += [
+            "### GardensPoint: recall@1 within ±2 frames (reference → query)",
+            "",
+            "Issue goal: ≥ 0.60 on both pairs with the best method. Best here: "
+            + ", ".join(f"{p} {v:.3f}" for p, v in best.items())
+            + ". The sequence filter's parameters were chosen once for both pairs, after "
+            "looking at them (not a held-out result).",
+            "",
+            table(gp["rows"], cols),
+            "",
+        ]
+        results["gardens_point"]["best"] = best
+    return ChapterResult(
+        name="places",
+        title="Topological visual localisation (chapter 2)",
+        results=results,
+        summary_md="\n".join(md),
+        config={"seed": seed, "quick": quick, "walks": list(walks)},
+    )
