@@ -1,4 +1,4 @@
-"""Benchmark of the place-recognition methods of chapter 2 (so far the dual-LHAM view memory).
+"""Benchmark of the place-recognition methods of chapter 2.
 
 1. Speed: views/s of dual-LHAM recognition (binarisation + recall of a query against a
    100-view map of 628×242 simulated images), strict and tolerant recall; goal ≥ 500 views/s.
@@ -22,6 +22,7 @@ import numpy as np
 
 from _common import load_note, machine_info, make_parser, print_machine, print_table, write_json
 from cinav.datasets.shared import shared_data
+from cinav.places.evaluate import METHODS as PLACE_METHODS
 from cinav.places.protocol_lham import match_traversals
 from cinav.places.view_memory import DualLHAMMemory
 
@@ -32,6 +33,15 @@ METHODS: list[tuple[str, MatchFn]] = [
     ("dual LHAM strict (xor)", functools.partial(match_traversals, mode="xor", tolerance=0.0)),
     ("dual LHAM tol 0.5 (xor)", functools.partial(match_traversals, mode="xor", tolerance=0.5)),
     ("dual LHAM least violation", functools.partial(match_traversals, mode="rank")),
+    ("convex coordinates (PCA-50, EIHA α=3) 1-NN", PLACE_METHODS["convex"]),
+    ("PCA-50 1-NN (2.4 baseline)", PLACE_METHODS["pca"]),
+    ("DCT 10×10, on-line EIHA landmarks (2.5)", PLACE_METHODS["dct-online"]),
+    ("DCT 10×10 nearest frame", PLACE_METHODS["dct"]),
+    ("raw pixels nearest frame (peer)", PLACE_METHODS["pixels"]),
+    ("patch-normalised nearest frame", PLACE_METHODS["patchnorm"]),
+    ("HOG nearest frame", PLACE_METHODS["hog"]),
+    ("DCT + sequence filter", functools.partial(PLACE_METHODS["dct"], filter="sequence")),
+    ("HOG + sequence filter (best)", functools.partial(PLACE_METHODS["hog"], filter="sequence")),
 ]
 
 PAIRS = (("day_left", "day_right"), ("day_right", "night_right"))
