@@ -312,3 +312,17 @@ def test_progress_sees_start_and_end(tmp_path):
         progress=lambda run: events.append((run.name, run.status)),
     )
     assert events == [("a", "running"), ("a", "ok"), ("b", "running"), ("b", "failed")]
+
+
+def test_chapter_figures_are_written_beside_the_results(tmp_path):
+    from cinav.report.chapter import ChapterResult
+    from cinav.report.reproduce import run_reproduce
+
+    png = b"\x89PNG\r\n\x1a\nfake"
+
+    def chapter(*, seed, quick):
+        return ChapterResult("fig", "Figures", {"x": 1}, "text", figures={"a.png": png})
+
+    res = run_reproduce(tmp_path / "out", chapters={"fig": chapter})
+    assert not res.failed
+    assert (tmp_path / "out" / "fig" / "a.png").read_bytes() == png

@@ -26,6 +26,9 @@ class ChapterResult:
         A readable Markdown section (tables with ours vs the thesis's numbers).
     config : dict
         The parameters the chapter ran with (seed, sizes), saved so a run can be repeated.
+    figures : dict
+        File name (``"staircase_walk01.png"``) → PNG bytes; written beside the chapter's
+        results and linked from its summary.
     """
 
     name: str
@@ -33,3 +36,4 @@ class ChapterResult:
     results: dict[str, Any]
     summary_md: str
     config: dict[str, Any] = field(default_factory=dict)
+    figures: dict[str, bytes] = field(default_factory=dict)

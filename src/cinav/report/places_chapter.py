@@ -60,6 +60,31 @@ def _lham_rows(res) -> list[dict[str, Any]]:
     return rows
 
 
+def _staircases(walk_no: int, tolerant, online) -> dict[str, bytes]:
+    """Figures 2.6/2.9 (dual LHAM, tolerant recall) and 2.20 (on-line landmarks)."""
+    from cinav.viz import png_bytes, staircase_figure
+
+    lham_panels = [
+        (f"walk {walk_no:02d} travel {t.name}: dual LHAM (−1 none, 0 multiple)", t.staircase,
+         None)
+        for t in tolerant.travels
+    ]  # fmt: skip
+    online_panels = [
+        (f"walk {walk_no:02d} travel {name}: nearest landmark (filtered)", rec, truth)
+        for name, rec, truth in zip(
+            online.travels, online.filtered, online.ground_truth, strict=True
+        )
+    ]
+    return {
+        f"staircase_lham_walk{walk_no:02d}.png": png_bytes(
+            staircase_figure(lham_panels, ylabel="recognised map position")
+        ),
+        f"staircase_landmarks_walk{walk_no:02d}.png": png_bytes(
+            staircase_figure(online_panels, ylabel="landmark")
+        ),
+    }
+
+
 def _walk_sections(walk_no: int, folder: Path, quick: bool, seed: int) -> dict[str, Any]:
     from cinav.datasets.optical_walk import read_walk
     from cinav.places.protocol_convex import ConvexProtocolConfig, run_convex_protocol
@@ -88,7 +113,19 @@ def _walk_sections(walk_no: int, folder: Path, quick: bool, seed: int) -> dict[s
     online = run_online_protocol(walk, path=walk_no)
     out["online"] = online.as_dict() | {"seconds": time.perf_counter() - t0}
     out["online_markdown"] = _demote(online.to_markdown())
+    out["figures"] = _staircases(walk_no, tolerant, online)
     return out
+
+
+def _online_only(walk_no: int, folder: Path, seed: int) -> dict[str, Any]:
+    """Tables 2.7/2.8 for a walk (the thesis has one row per path, 1–5)."""
+    from cinav.datasets.optical_walk import read_walk
+    from cinav.places.protocol_online import run_online_protocol
+    from cinav.simulate.optical_walk import simulate_walk
+
+    simulate_walk(walk_no, folder, travels=6, seed=seed)
+    res = run_online_protocol(read_walk(folder), path=walk_no)
+    return res.as_dict()
 
 
 def _gardens_point(quick: bool) -> dict[str, Any]:
@@ -120,10 +157,12 @@ def run_places_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResult:
     """
     walks = (1,) if quick else (1, 4)
     results: dict[str, Any] = {}
+    figures: dict[str, bytes] = {}
     md = ["## Topological visual localisation (thesis chapter 2)", ""]
     with tempfile.TemporaryDirectory(prefix="cinav-places-") as tmp:
         for w in walks:
             sec = _walk_sections(w, Path(tmp) / f"walk{w:02d}", quick, seed)
+            figures |= sec.pop("figures")
             results[f"walk_{w:02d}"] = {k: v for k, v in sec.items() if not k.endswith("_markdown")}
             lham_rows = [{"recall": "strict", **r} for r in sec["lham"]["strict"]] + [
                 {"recall": "tolerance 0.5", **r} for r in sec["lham"]["tolerance_0.5"]
@@ -156,6 +195,37 @@ def run_places_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResult:
                 "",
                 sec["online_markdown"],
                 "",
+                f"Staircases: ![dual LHAM](staircase_lham_walk{w:02d}.png) "
+                f"![landmarks](staircase_landmarks_walk{w:02d}.png)",
+                "",
+            ]
+        if not quick:
+            rows = []
+            for w in (1, 2, 3, 4, 5):
+                d = (
+                    results[f"walk_{w:02d}"]["online"]
+                    if f"walk_{w:02d}" in results
+                    else _online_only(w, Path(tmp) / f"online{w:02d}", seed)
+                )
+                results.setdefault("tables_2_7_2_8", {})[f"walk_{w:02d}"] = d
+                for kind, key, thesis in (
+                    ("2.7 raw", "raw_rates", "thesis_table_2_7"),
+                    ("2.8 voting filter", "filtered_rates", "thesis_table_2_8"),
+                ):
+                    row = {"walk": f"{w:02d}", "table": kind, "landmarks": d["n_landmarks"]}
+                    row |= {f"W{i + 1}": v for i, v in enumerate(d[key])}
+                    row["thesis"] = " / ".join(f"{v:.2f}" for v in d[thesis] or [])
+                    rows.append(row)
+            md += [
+                "### Tables 2.7 and 2.8 on the five simulated walks",
+                "",
+                table(
+                    rows,
+                    [("walk", "walk"), ("table", "table"), ("landmarks", "landmarks")]
+                    + [(f"W{i}", f"W{i}") for i in range(1, 7)]
+                    + [("thesis", "thesis W1–W6")],
+                ),
+                "",
             ]
     gp = _gardens_point(quick)
     results["gardens_point"] = gp
@@ -187,4 +257,5 @@ def run_places_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResult:
         results=results,
         summary_md="\n".join(md),
         config={"seed": seed, "quick": quick, "walks": list(walks)},
+        figures=figures,
     )

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from cinav.errors import ConfigError
-from cinav.io.atomic import atomic_write_json, atomic_write_text, to_jsonable
+from cinav.io.atomic import atomic_write_bytes, atomic_write_json, atomic_write_text, to_jsonable
 from cinav.report.chapter import ChapterResult
 
 __all__ = ["CHAPTERS", "ChapterFunction", "ChapterRun", "ReproduceResult", "run_reproduce"]
@@ -324,6 +324,11 @@ def _write_chapter(out: Path, run: ChapterRun, *, seed: int, quick: bool) -> Non
     doc = {"name": run.name, "seed": seed, "quick": quick, **_chapter_entry(run), **_versions()}
     if run.traceback is not None:
         doc["error"]["traceback"] = run.traceback
+    figures = run.result.figures if run.result is not None else {}
+    for name, data in figures.items():
+        if "/" in name or "\\" in name or not name.endswith(".png"):
+            raise ConfigError(f"chapter {run.name}: figure names must be plain *.png, got {name!r}")
+        atomic_write_bytes(folder / name, data)
     atomic_write_json(folder / "results.json", to_jsonable(doc))
     atomic_write_text(folder / "summary.md", _chapter_md(run, heading="#") + "\n")
     run.folder = folder
