@@ -167,3 +167,22 @@ def test_reproduce_lattice_end_to_end(tmp_path):
     assert top["chapters"]["lattice"]["results"]
     assert (out / "lattice" / "results.json").exists()
     assert (out / "summary.md").read_text().startswith("# cinav reproduce")
+
+
+def test_reproduce_data_option(tmp_path, monkeypatch, capsys):
+    import json
+
+    from cinav.cli import main
+
+    monkeypatch.setenv("CINAV_SHARED_DATA", "")  # restored afterwards, whatever main sets
+    assert main(["reproduce", "--out", str(tmp_path / "o"), "--data", str(tmp_path / "no")]) == 1
+    assert "no such folder" in capsys.readouterr().err
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    code = main(
+        ["reproduce", "--quick", "--only", "lattice", "--out", str(tmp_path / "o"),
+         "--data", str(empty)]
+    )  # fmt: skip
+    assert code == 0
+    doc = json.loads((tmp_path / "o" / "results.json").read_text())
+    assert "skipped" in doc["chapters"]["lattice"]["results"]["real_walk"]

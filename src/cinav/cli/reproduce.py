@@ -33,6 +33,14 @@ def reproduce(
         bool,
         typer.Option("--quick", help="Small sizes: seconds instead of minutes (smoke test)."),
     ] = False,
+    data: Annotated[
+        Path | None,
+        typer.Option(
+            "--data",
+            help="Folder of the optional real data (holding places/gardens_point_walking); "
+            "default $CINAV_SHARED_DATA or ../shared/data.",
+        ),
+    ] = None,
     only: Annotated[
         list[str] | None,
         typer.Option(
@@ -48,6 +56,14 @@ def reproduce(
     """
     from cinav.report.reproduce import run_reproduce
 
+    if data is not None:
+        import os
+
+        from cinav.errors import ConfigError
+
+        if not data.is_dir():
+            raise ConfigError(f"--data {data}: no such folder")
+        os.environ["CINAV_SHARED_DATA"] = str(data.resolve())  # read by cinav.datasets.shared
     names = None
     if only:
         names = [name.strip() for item in only for name in item.split(",") if name.strip()]
