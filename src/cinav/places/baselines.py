@@ -19,6 +19,7 @@ from sklearn.decomposition import PCA
 from sklearn.neighbors import KNeighborsClassifier
 
 from cinav.errors import ConfigError, InputError
+from cinav.places.landmarks import nearest_landmark
 
 __all__ = [
     "BASELINES",
@@ -94,13 +95,6 @@ def landmarks_along(positions: np.ndarray, spacing: float) -> np.ndarray:
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))])
     marks = np.arange(0.0, s[-1] + 1e-9, spacing)
     return np.unique(np.searchsorted(s, marks).clip(0, len(P) - 1))
-
-
-def nearest_landmark(positions: np.ndarray, landmarks: np.ndarray) -> np.ndarray:
-    """The index of the nearest landmark position for every position (ground truth, 2.4)."""
-    P = np.asarray(positions, dtype=np.float64)[:, None, :2]
-    L = np.asarray(landmarks, dtype=np.float64)[None, :, :2]
-    return np.argmin(np.linalg.norm(P - L, axis=2), axis=1)
 
 
 @dataclass
