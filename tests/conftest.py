@@ -22,3 +22,12 @@ def gardens_point() -> Path:
     if not (root / "day_left").is_dir():
         pytest.skip(f"real data not found: {root}/day_left (optional; see tests/conftest.py)")
     return root
+
+
+@pytest.fixture(scope="session")
+def sevenscenes_seq() -> Path:
+    """The real 7-Scenes sequence of ``shared/data/tof`` (700 frames, read-only)."""
+    root = shared_data_dir() / "tof" / "7scenes_tsdf1000_seg0000_0699"
+    if not (root / "depth").is_dir() or not (root / "pose").is_dir():
+        pytest.skip(f"real data not found: {root}/depth (optional; see tests/conftest.py)")
+    return root

@@ -42,7 +42,14 @@ def assert_lists_formats(message: str) -> None:
 
 def test_formats_is_a_plain_dict_of_detector_loader_description():
     assert type(FORMATS) is dict
-    assert list(FORMATS) == ["optical-walk", "optical-travel", "frame-aligned"]
+    assert list(FORMATS) == [
+        "optical-walk",
+        "tof-walk",
+        "7scenes",
+        "tum-rgbd",
+        "optical-travel",
+        "frame-aligned",
+    ]
     for detect, load, description in FORMATS.values():
         assert callable(detect) and callable(load)
         assert isinstance(description, str) and description and "\n" not in description

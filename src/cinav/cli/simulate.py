@@ -80,3 +80,29 @@ def _progress(t: TravelSummary) -> None:
 def register(app: typer.Typer) -> None:
     """Add the ``simulate`` group to the ``cinav`` app."""
     app.add_typer(simulate_app, name="simulate")
+
+
+@simulate_app.command("tof-walk")
+def tof_walk(
+    room: Annotated[str, typer.Option("--room", help="Room of thesis E.1: 125, 126 or empty.")],
+    path: Annotated[str, typer.Option("--path", help="Walk of E.1: cw, ccw or zz.")],
+    out: Annotated[
+        Path,
+        typer.Option("--out", "-o", help="Walk folder to write (format of E.2 + walk.json)."),
+    ],
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the walk (≥ 0).")] = 0,
+    max_frames: Annotated[
+        int | None, typer.Option("--max-frames", help="Keep only the first N frames.")
+    ] = None,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the folder.")] = False,
+) -> None:
+    """Simulate a ToF walk of appendix E (SR-3000 on the Pioneer) and write it."""
+    from cinav.errors import ConfigError
+    from cinav.simulate.tof_walk import simulate_tof_walk
+
+    if seed < 0:
+        raise ConfigError(f"--seed must be ≥ 0, got {seed}")
+    if max_frames is not None and max_frames < 1:
+        raise ConfigError(f"--max-frames must be ≥ 1, got {max_frames}")
+    folder = simulate_tof_walk(room, path, out, seed, max_frames, overwrite=overwrite)
+    typer.echo(f"room {room}, path {path}, seed {seed}: written to {folder}")

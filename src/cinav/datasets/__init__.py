@@ -9,7 +9,9 @@ front where that is cheap, reads frames lazily (``len(x)``, ``x[i]``) and raises
 :data:`FORMATS` maps a format name to ``(detect, load, description)``; :func:`open` tries the
 detectors in that order and returns the first match's loader result. The order matters: a walk
 folder (travels ``01``, ``02``, … of BMPs) also has several image subfolders, so
-``"optical-walk"`` is tried before ``"frame-aligned"``.
+``"optical-walk"`` is tried before ``"frame-aligned"``. The ToF formats come before
+``"optical-travel"`` (a ToF walk also has a ``posiciones.txt``) and ``"frame-aligned"`` (a TUM
+RGB-D folder also has ``rgb/`` and ``depth/`` image subfolders).
 
 Note that :func:`open` shadows the builtin inside this module (as ``tarfile.open`` and
 ``gzip.open`` do); ``from cinav.datasets import *`` therefore shadows it too.
@@ -39,6 +41,9 @@ from cinav.datasets.optical_walk import (
     read_walk,
     write_travel,
 )
+from cinav.datasets.sevenscenes import looks_like_sevenscenes, read_sevenscenes
+from cinav.datasets.tof_walk import looks_like_tof_walk, read_tof_walk
+from cinav.datasets.tum import looks_like_tum_rgbd, read_tum_rgbd
 from cinav.errors import DatasetError
 
 __all__ = [
@@ -75,6 +80,21 @@ FORMATS: dict[str, DatasetFormat] = {
         looks_like_walk,
         read_walk,
         "thesis walk (appendix D.3): travel folders 01, 02, … each an optical travel",
+    ),
+    "tof-walk": DatasetFormat(
+        looks_like_tof_walk,
+        read_tof_walk,
+        "thesis ToF walk (appendix E.2): amplitudes/distancias/x/y/z.dat + posiciones.txt",
+    ),
+    "7scenes": DatasetFormat(
+        looks_like_sevenscenes,
+        read_sevenscenes,
+        "7-Scenes RGB-D: depth/frame-XXXXXX.depth.png (mm) + pose/frame-XXXXXX.pose.txt",
+    ),
+    "tum-rgbd": DatasetFormat(
+        looks_like_tum_rgbd,
+        read_tum_rgbd,
+        "TUM RGB-D: depth.txt + depth/*.png (value/5000 m) + groundtruth.txt",
     ),
     "optical-travel": DatasetFormat(
         looks_like_travel,

@@ -1,0 +1,376 @@
+"""The thesis's 3D time-of-flight walks (appendix E.2): SR-3000 frames plus odometry.
+
+A *ToF walk* is one drive of the Pioneer with the Swissranger SR-3000 (chapter 3, Algorithm 3.1)
+stored as a folder holding:
+
+* ``amplitudes.dat`` — n amplitude images, 144×176 ``uint16`` each;
+* ``distancias.dat`` — n distance images, 144×176 ``uint16`` each (millimetres);
+* ``x.dat``, ``y.dat``, ``z.dat`` — n coordinate images, 144×176 ``int16`` each (millimetres,
+  raw camera orientation, i.e. rotated 90° clockwise, appendix E.2 note);
+* ``posiciones.txt`` — odometry, one line ``x y θ`` per frame (mm, mm, degrees);
+* ``secuencia.mat`` — the same data for Matlab (cells ``imagenesAmp``, ``imagenesDist``,
+  ``imagenesX/Y/Z``, matrix ``posiciones`` n×3, cells ``secuenciaPuntos`` and
+  ``secuenciaPuntosRobot`` of filtered k×3 clouds in camera and robot frames);
+* ``poses_true.txt`` — our addition for simulated walks: exact poses, same format as
+  ``posiciones.txt``.
+
+The thesis does not state byte or matrix order. This module decides:
+
+* **Byte order:** little-endian (``<u2`` / ``<i2``), the PC order of the recording laptop.
+* **Matrix order:** each frame is a 144-row × 176-column matrix stored row-major (C order:
+  row 0's 176 values, then row 1's, …); frames follow each other with no header or padding.
+  A file of n frames therefore has exactly ``144·176·2·n`` bytes, which the reader checks.
+* **posiciones.txt:** three whitespace-separated numbers per line; blank lines and lines
+  starting with ``#``, ``%`` or ``//`` are comments. Files we write use single spaces, ``\\n``
+  line ends and fixed decimals (x, y with 3, θ with 4).
+* **secuencia.mat** is optional on reading (it is loaded only by :meth:`TofWalk.mat`); the
+  ``.dat`` files and ``posiciones.txt`` are required.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+import os
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cinav.errors import DatasetError, InputError
+from cinav.io.atomic_folder import atomic_folder, write_file_synced
+
+__all__ = [
+    "AMPLITUDE_FILE",
+    "DISTANCE_FILE",
+    "MAT_FILE",
+    "ODOMETRY_FILE",
+    "TOF_SHAPE",
+    "TRUE_POSES_FILE",
+    "TofFrame",
+    "TofWalk",
+    "looks_like_tof_walk",
+    "read_tof_walk",
+    "write_tof_walk",
+]
+
+#: numpy shape (rows, columns) of one SR-3000 frame: 144 high, 176 wide.
+TOF_SHAPE: tuple[int, int] = (144, 176)
+AMPLITUDE_FILE = "amplitudes.dat"
+DISTANCE_FILE = "distancias.dat"
+ODOMETRY_FILE = "posiciones.txt"
+TRUE_POSES_FILE = "poses_true.txt"
+MAT_FILE = "secuencia.mat"
+
+# file name -> (attribute, on-disk dtype); little-endian, see the module docstring.
+_DAT_FILES: dict[str, tuple[str, str]] = {
+    AMPLITUDE_FILE: ("amplitudes", "<u2"),
+    DISTANCE_FILE: ("distances", "<u2"),
+    "x.dat": ("x", "<i2"),
+    "y.dat": ("y", "<i2"),
+    "z.dat": ("z", "<i2"),
+}
+_FRAME_BYTES = TOF_SHAPE[0] * TOF_SHAPE[1] * 2
+
+
+@dataclass(frozen=True)
+class TofFrame:
+    """One SR-3000 frame of a ToF walk: five (144, 176) images (views of the memmaps)."""
+
+    amplitude: np.ndarray
+    """uint16 amplitude image."""
+    distance: np.ndarray
+    """uint16 distance image, mm."""
+    x: np.ndarray
+    """int16 X coordinate, mm, raw (rotated) camera orientation."""
+    y: np.ndarray
+    """int16 Y coordinate, mm."""
+    z: np.ndarray
+    """int16 Z coordinate, mm."""
+
+
+class TofWalk:
+    """A ToF walk (appendix E.2) with lazy, memory-mapped frames.
+
+    Build it with :func:`read_tof_walk`, which checks the file sizes.
+
+    Attributes
+    ----------
+    folder : pathlib.Path
+    amplitudes, distances : numpy.memmap of uint16, shape (n, 144, 176), read-only
+    x, y, z : numpy.memmap of int16, shape (n, 144, 176), read-only
+    odometry : ndarray of float64, shape (n, 3)
+        x mm, y mm, θ degrees per frame (``posiciones.txt``).
+    true_poses : ndarray of float64, shape (n, 3), or None
+        ``poses_true.txt`` when present.
+
+    Notes
+    -----
+    ``walk[i]`` returns a :class:`TofFrame` of views into the memmaps (no copy).
+    """
+
+    def __init__(self, folder, arrays: dict[str, np.ndarray], odometry, true_poses=None):
+        self.folder = Path(folder)
+        self.amplitudes = arrays["amplitudes"]
+        self.distances = arrays["distances"]
+        self.x = arrays["x"]
+        self.y = arrays["y"]
+        self.z = arrays["z"]
+        self.odometry = np.asarray(odometry, dtype=np.float64).reshape(-1, 3)
+        self.true_poses = (
+            None if true_poses is None else np.asarray(true_poses, np.float64).reshape(-1, 3)
+        )
+
+    def __len__(self) -> int:
+        return len(self.odometry)
+
+    def __getitem__(self, index) -> TofFrame:
+        try:
+            i = operator.index(index)
+        except TypeError:
+            raise TypeError(
+                f"ToF walk indices must be integers, not {type(index).__name__}"
+            ) from None
+        n = len(self)
+        if not -n <= i < n:
+            raise IndexError(f"frame {i} out of range for a ToF walk of {n} frames")
+        return TofFrame(self.amplitudes[i], self.distances[i], self.x[i], self.y[i], self.z[i])
+
+    def __iter__(self) -> Iterator[TofFrame]:
+        for i in range(len(self)):
+            yield self[i]
+
+    def mat(self) -> dict:
+        """Load ``secuencia.mat`` (scipy.io.loadmat); raises DatasetError if absent or bad."""
+        import scipy.io
+
+        path = self.folder / MAT_FILE
+        if not path.is_file():
+            raise DatasetError(f"{path}: no such file (secuencia.mat of appendix E.2)")
+        try:
+            return scipy.io.loadmat(path)
+        except Exception as exc:  # scipy raises ValueError, OSError, MatReadError, …
+            raise DatasetError(f"{path}: not a readable Matlab .mat file ({exc})") from exc
+
+    def __repr__(self) -> str:
+        extra = ", true_poses" if self.true_poses is not None else ""
+        return f"TofWalk({str(self.folder)!r}, {len(self)} frames{extra})"
+
+
+def write_tof_walk(
+    folder: str | os.PathLike[str],
+    *,
+    amplitudes,
+    distances,
+    x,
+    y,
+    z,
+    odometry,
+    true_poses=None,
+    clouds_camera: Sequence | None = None,
+    clouds_robot: Sequence | None = None,
+    overwrite: bool = False,
+) -> Path:
+    """Write a ToF walk folder (appendix E.2) atomically; return its path.
+
+    Parameters
+    ----------
+    folder : path-like
+        The walk folder to create.
+    amplitudes, distances : array_like of uint16, shape (n, 144, 176)
+        Amplitude and distance (mm) images.
+    x, y, z : array_like of int16, shape (n, 144, 176)
+        Coordinates in mm, raw camera orientation.
+    odometry : array_like, shape (n, 3)
+        x mm, y mm, θ degrees per frame.
+    true_poses : array_like, shape (n, 3), optional
+        Exact poses, written to ``poses_true.txt``.
+    clouds_camera, clouds_robot : sequence of array_like (k_i, 3), optional
+        Filtered clouds per frame (``secuenciaPuntos``, ``secuenciaPuntosRobot``); empty
+        cells when not given.
+    overwrite : bool, default False
+        Replace an existing ToF walk folder.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    InputError
+        If a shape, dtype range or count is wrong.
+    DatasetError
+        If the folder exists (without ``overwrite``) or cannot be written.
+    """
+    import scipy.io
+
+    images = {
+        "amplitudes": _check_images(amplitudes, "amplitudes", np.uint16),
+        "distances": _check_images(distances, "distances", np.uint16),
+        "x": _check_images(x, "x", np.int16),
+        "y": _check_images(y, "y", np.int16),
+        "z": _check_images(z, "z", np.int16),
+    }
+    counts = {k: len(v) for k, v in images.items()}
+    n = counts["amplitudes"]
+    if len(set(counts.values())) != 1:
+        raise InputError(f"write_tof_walk: image stacks must have equal frame counts, got {counts}")
+    odo = _check_poses(odometry, "odometry", n)
+    truth = None if true_poses is None else _check_poses(true_poses, "true_poses", n)
+    cam = _check_clouds(clouds_camera, "clouds_camera", n)
+    rob = _check_clouds(clouds_robot, "clouds_robot", n)
+
+    def cell(seq) -> np.ndarray:
+        out = np.empty((len(seq),), dtype=object)
+        for k, item in enumerate(seq):
+            out[k] = item
+        return out.reshape(-1, 1)
+
+    target = Path(folder)
+    with atomic_folder(target, overwrite=overwrite, replaceable=looks_like_tof_walk) as tmp:
+        for name, (attr, dtype) in _DAT_FILES.items():
+            data = np.ascontiguousarray(images[attr], dtype=dtype).tobytes(order="C")
+            write_file_synced(tmp / name, data)
+        write_file_synced(tmp / ODOMETRY_FILE, _format_poses(odo))
+        if truth is not None:
+            write_file_synced(tmp / TRUE_POSES_FILE, _format_poses(truth))
+        mdict = {
+            "imagenesAmp": cell(list(images["amplitudes"])),
+            "imagenesDist": cell(list(images["distances"])),
+            "imagenesX": cell(list(images["x"])),
+            "imagenesY": cell(list(images["y"])),
+            "imagenesZ": cell(list(images["z"])),
+            "posiciones": odo,
+            "secuenciaPuntos": cell(cam),
+            "secuenciaPuntosRobot": cell(rob),
+        }
+        mat_path = tmp / MAT_FILE
+        scipy.io.savemat(mat_path, mdict, do_compression=True)
+        with open(mat_path, "rb+") as fh:
+            os.fsync(fh.fileno())
+    return target
+
+
+def read_tof_walk(folder: str | os.PathLike[str]) -> TofWalk:
+    """Open a ToF walk folder (appendix E.2) with memory-mapped frames.
+
+    Raises
+    ------
+    DatasetError
+        If the folder or a required file is missing, a ``.dat`` file's size is not
+        ``144·176·2·n`` bytes (n = lines of ``posiciones.txt``), or a pose file is malformed;
+        the message names the file.
+    """
+    root = Path(folder)
+    if not root.is_dir():
+        raise DatasetError(f"{root}: no such folder (expected a ToF walk, appendix E.2)")
+    odo = _read_pose_file(root / ODOMETRY_FILE)
+    n = len(odo)
+    truth = None
+    if (root / TRUE_POSES_FILE).exists():
+        truth = _read_pose_file(root / TRUE_POSES_FILE)
+        if len(truth) != n:
+            raise DatasetError(
+                f"{root / TRUE_POSES_FILE}: {len(truth)} poses, but {ODOMETRY_FILE} has {n}"
+            )
+    arrays: dict[str, np.ndarray] = {}
+    for name, (attr, dtype) in _DAT_FILES.items():
+        path = root / name
+        if not path.is_file():
+            raise DatasetError(f"{path}: no such file (required by the ToF walk format)")
+        size = path.stat().st_size
+        expected = _FRAME_BYTES * n
+        if size != expected:
+            raise DatasetError(
+                f"{path}: {size} bytes, expected {expected} = 144·176·2·{n} "
+                f"({n} frames in {ODOMETRY_FILE})"
+            )
+        if n == 0:
+            arrays[attr] = np.zeros((0, *TOF_SHAPE), dtype=dtype)
+        else:
+            arrays[attr] = np.memmap(path, dtype=dtype, mode="r", shape=(n, *TOF_SHAPE))
+    return TofWalk(root, arrays, odo, truth)
+
+
+def looks_like_tof_walk(path: str | os.PathLike[str]) -> bool:
+    """True if ``path`` is a folder with ``distancias.dat`` and ``posiciones.txt``; never raises."""
+    try:
+        p = Path(path)
+        return (p / DISTANCE_FILE).is_file() and (p / ODOMETRY_FILE).is_file()
+    except OSError:
+        return False
+
+
+def _check_images(arr, name: str, dtype) -> np.ndarray:
+    a = np.asarray(arr)
+    if a.ndim != 3 or a.shape[1:] != TOF_SHAPE:
+        raise InputError(f"write_tof_walk: {name} must have shape (n, 144, 176), got {a.shape}")
+    info = np.iinfo(dtype)
+    if a.size and (
+        not np.issubdtype(a.dtype, np.integer) or a.min() < info.min or a.max() > info.max
+    ):
+        raise InputError(
+            f"write_tof_walk: {name} must be integers in [{info.min}, {info.max}] "
+            f"({np.dtype(dtype).name}), got dtype {a.dtype}"
+        )
+    return a.astype(dtype, copy=False)
+
+
+def _check_poses(poses, name: str, n: int) -> np.ndarray:
+    p = np.asarray(poses, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3 or len(p) != n:
+        raise InputError(f"write_tof_walk: {name} must have shape ({n}, 3), got {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise InputError(f"write_tof_walk: {name} must be finite")
+    return p
+
+
+def _check_clouds(clouds, name: str, n: int) -> list[np.ndarray]:
+    if clouds is None:
+        return [np.zeros((0, 3)) for _ in range(n)]
+    out = [np.asarray(c, dtype=np.float64) for c in clouds]
+    if len(out) != n:
+        raise InputError(f"write_tof_walk: {name} must hold {n} clouds, got {len(out)}")
+    for k, c in enumerate(out):
+        if c.ndim != 2 or c.shape[1] != 3:
+            raise InputError(f"write_tof_walk: {name}[{k}] must have shape (k, 3), got {c.shape}")
+    return out
+
+
+def _fixed(value: float, decimals: int) -> str:
+    text = f"{value:.{decimals}f}"
+    return "0." + "0" * decimals if text.lstrip("-").strip("0.") == "" else text
+
+
+def _format_poses(poses: np.ndarray) -> bytes:
+    lines = [f"{_fixed(x, 3)} {_fixed(y, 3)} {_fixed(t, 4)}\n" for x, y, t in poses]
+    return "".join(lines).encode("ascii")
+
+
+def _read_pose_file(path: Path) -> np.ndarray:
+    if not path.is_file():
+        raise DatasetError(f"{path}: no such file (one 'x y θ' line per frame expected)")
+    try:
+        text = path.read_bytes().decode("utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DatasetError(f"{path}: cannot read as UTF-8 text ({exc})") from exc
+    rows: list[list[float]] = []
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        s = line.strip()
+        if not s or s.startswith(("#", "%", "//")):
+            continue
+        fields = s.replace(",", " ").split()
+        if len(fields) != 3:
+            raise DatasetError(
+                f"{path}, line {lineno}: expected 3 fields 'x y θ' (mm, mm, degrees), "
+                f"got {len(fields)}"
+            )
+        try:
+            values = [float(f) for f in fields]
+        except ValueError:
+            raise DatasetError(f"{path}, line {lineno}: not numbers: {s[:80]!r}") from None
+        if not all(math.isfinite(v) for v in values):
+            raise DatasetError(f"{path}, line {lineno}: non-finite value")
+        rows.append(values)
+    return np.asarray(rows, dtype=np.float64).reshape(-1, 3)

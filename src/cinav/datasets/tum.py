@@ -1,0 +1,182 @@
+"""TUM RGB-D benchmark sequences (depth part): ``depth.txt``, ``depth/*.png``, ``groundtruth.txt``.
+
+Used like :mod:`cinav.datasets.sevenscenes` as real depth input for the ToF egomotion of
+chapter 3 (e.g. the ``freiburg2_pioneer_*`` robot sequences). Layout:
+
+* ``depth.txt`` — ``timestamp filename`` per line (``#`` comments), filenames relative to the
+  sequence folder (``depth/1305031453.374112.png``);
+* ``depth/*.png`` — 640×480 16-bit PNG, depth = value / 5000 m, 0 = no reading;
+* ``groundtruth.txt`` — optional TUM trajectory (:func:`cinav.io.trajectory.read_tum_trajectory`).
+
+Each depth frame is associated with the ground-truth pose of nearest timestamp when it lies
+within ``max_difference`` (default 0.02 s, as TUM's ``associate.py``); otherwise its pose is NaN.
+Default intrinsics are the ROS defaults TUM recommends for depth: fx = fy = 525, cx = 319.5,
+cy = 239.5.
+"""
+
+from __future__ import annotations
+
+import operator
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from PIL import Image, UnidentifiedImageError
+
+from cinav.errors import DatasetError
+from cinav.io.trajectory import TumTrajectory, read_tum_trajectory
+
+__all__ = [
+    "DEPTH_FACTOR",
+    "TUM_INTRINSICS",
+    "TumFrame",
+    "TumRgbdSequence",
+    "associate",
+    "looks_like_tum_rgbd",
+    "read_tum_rgbd",
+]
+
+DEPTH_FACTOR = 5000.0
+TUM_INTRINSICS: tuple[float, float, float, float] = (525.0, 525.0, 319.5, 239.5)
+
+
+@dataclass(frozen=True)
+class TumFrame:
+    """Depth (h, w) float32 m (NaN invalid), timestamp s, pose (tx ty tz qx qy qz qw) or NaN."""
+
+    depth: np.ndarray
+    timestamp: float
+    pose: np.ndarray
+
+
+class TumRgbdSequence:
+    """A TUM RGB-D sequence with lazy depth frames; build it with :func:`read_tum_rgbd`.
+
+    Attributes
+    ----------
+    folder : pathlib.Path
+    timestamps : ndarray (n,)
+    depth_paths : tuple of pathlib.Path
+    poses : ndarray (n, 7)
+        ``tx ty tz qx qy qz qw`` of the associated ground truth, NaN rows when none.
+    groundtruth : TumTrajectory or None
+    intrinsics : (fx, fy, cx, cy)
+    """
+
+    def __init__(self, folder, timestamps, depth_paths, poses, groundtruth, intrinsics):
+        self.folder = Path(folder)
+        self.timestamps = np.asarray(timestamps, dtype=np.float64)
+        self.depth_paths = tuple(Path(p) for p in depth_paths)
+        self.poses = np.asarray(poses, dtype=np.float64).reshape(-1, 7)
+        self.groundtruth = groundtruth
+        self.intrinsics = intrinsics
+
+    def __len__(self) -> int:
+        return len(self.depth_paths)
+
+    def __getitem__(self, index) -> TumFrame:
+        i = operator.index(index)
+        n = len(self)
+        if not -n <= i < n:
+            raise IndexError(f"frame {i} out of range for a sequence of {n} frames")
+        return TumFrame(
+            _read_depth(self.depth_paths[i]), float(self.timestamps[i]), self.poses[i].copy()
+        )
+
+    def __iter__(self):
+        for i in range(len(self)):
+            yield self[i]
+
+    def __repr__(self) -> str:
+        return f"TumRgbdSequence({str(self.folder)!r}, {len(self)} frames)"
+
+
+def associate(query, reference, max_difference: float = 0.02) -> np.ndarray:
+    """Index into sorted ``reference`` of the nearest timestamp per ``query``, -1 if too far.
+
+    Examples
+    --------
+    >>> associate([0.0, 1.0, 2.05], [0.01, 1.5, 2.0]).tolist()
+    [0, -1, -1]
+    """
+    q = np.asarray(query, dtype=np.float64)
+    r = np.asarray(reference, dtype=np.float64)
+    if len(r) == 0:
+        return np.full(len(q), -1, dtype=np.int64)
+    order = np.argsort(r, kind="stable")
+    rs = r[order]
+    j = np.clip(np.searchsorted(rs, q), 1, len(rs) - 1) if len(rs) > 1 else np.zeros(len(q), int)
+    if len(rs) > 1:
+        left_closer = np.abs(q - rs[j - 1]) <= np.abs(rs[j] - q)
+        j = np.where(left_closer, j - 1, j)
+    out = order[j]
+    out[np.abs(r[out] - q) > max_difference] = -1
+    return out.astype(np.int64)
+
+
+def read_tum_rgbd(folder: str | os.PathLike[str], *, max_difference: float = 0.02):
+    """Open a TUM RGB-D sequence folder (layout in the module docstring).
+
+    Raises
+    ------
+    DatasetError
+        If ``depth.txt`` is missing or malformed (file and line named), a listed depth file is
+        missing, or ``groundtruth.txt`` is malformed.
+    """
+    root = Path(folder)
+    if not root.is_dir():
+        raise DatasetError(f"{root}: no such folder (expected a TUM RGB-D sequence)")
+    listing = root / "depth.txt"
+    if not listing.is_file():
+        raise DatasetError(f"{listing}: no such file (TUM RGB-D depth list)")
+    stamps, paths = [], []
+    for lineno, line in enumerate(listing.read_text().splitlines(), start=1):
+        s = line.strip()
+        if not s or s.startswith("#"):
+            continue
+        fields = s.split()
+        if len(fields) != 2:
+            raise DatasetError(
+                f"{listing}, line {lineno}: expected 'timestamp filename', got {len(fields)} fields"
+            )
+        try:
+            t = float(fields[0])
+        except ValueError:
+            raise DatasetError(f"{listing}, line {lineno}: bad timestamp {fields[0]!r}") from None
+        p = root / fields[1]
+        if not p.is_file():
+            raise DatasetError(f"{listing}, line {lineno}: depth file {p} does not exist")
+        stamps.append(t)
+        paths.append(p)
+    gt_path = root / "groundtruth.txt"
+    gt: TumTrajectory | None = read_tum_trajectory(gt_path) if gt_path.is_file() else None
+    poses = np.full((len(stamps), 7), np.nan)
+    if gt is not None and len(gt):
+        idx = associate(stamps, gt.timestamps, max_difference)
+        ok = idx >= 0
+        poses[ok, :3] = gt.positions[idx[ok]]
+        poses[ok, 3:] = gt.quaternions[idx[ok]]
+    return TumRgbdSequence(root, stamps, paths, poses, gt, TUM_INTRINSICS)
+
+
+def looks_like_tum_rgbd(path: str | os.PathLike[str]) -> bool:
+    """True if ``path`` holds ``depth.txt`` and a ``depth`` folder; never raises."""
+    try:
+        p = Path(path)
+        return (p / "depth.txt").is_file() and (p / "depth").is_dir()
+    except OSError:
+        return False
+
+
+def _read_depth(path: Path) -> np.ndarray:
+    try:
+        with Image.open(path) as im:
+            if im.mode not in ("I;16", "I;16B", "I"):
+                raise DatasetError(f"{path}: expected a 16-bit depth PNG, got mode {im.mode}")
+            raw = np.asarray(im).astype(np.float32)
+    except (OSError, UnidentifiedImageError) as exc:
+        raise DatasetError(f"{path}: cannot read as a PNG image ({exc})") from exc
+    depth = raw / DEPTH_FACTOR
+    depth[raw == 0] = np.nan
+    return depth

@@ -1,0 +1,298 @@
+"""Simulated ToF walks of thesis appendix E (rooms 125 and 126, walks CW, CCW and ZZ).
+
+E.1: "CW: the room is traveled following closely the walls in clockwise direction. CCW: …
+counter clockwise direction. ZZ: the room is traveled crosswise following an 'S' pattern."
+Table 3.1 uses a 269-frame wall-following walk in the 88 m² room (125).
+
+:func:`simulate_tof_travel`:
+
+1. **Path.** A per-room polyline ~0.7–1.0 m from the walls (clear of the columns and the
+   furniture piles of :mod:`cinav.simulate.rooms`), CCW the CW loop reversed, densified,
+   with a small random lateral wobble, and corners rounded by a moving average (0.6 m);
+   heading = tangent. Frames every ``frame_spacing_m`` (0.1163 m: the room-125 loop of
+   ≈ 31.2 m gives 269 frames).
+2. **Camera.** Robot pose → camera pose through :class:`cinav.tof.mount.Mount` (lying on
+   its side, right of the rotation axis), rays cast by :func:`cinav.simulate.rooms.cast`,
+   measured by :func:`cinav.tof.camera.measure`.
+3. **Odometry.** True increments (forward, turn) corrupted per walk by a scale error, a
+   heading error proportional to the angle turned (the largest error: the turns), a heading
+   drift per metre, and per-step noise with extra slip while turning; integrated again.
+4. **Clouds.** :func:`cinav.tof.reliability.filter_points` (R ≥ 6·10⁶, floor below 10 mm).
+
+Poses (``true_poses``, ``odometry``): (n, 3) x mm, y mm, θ degrees in the frame of the
+walk's start pose (x forward, y left, θ counter-clockwise, accumulated); ``world_poses``:
+(n, 3) x m, y m, θ rad on the room plan. Randomness: one :class:`numpy.random.SeedSequence`
+from the seed, spawned into path, odometry and one child per frame, so the same seed gives
+the same bytes and ``max_frames`` gives a prefix of the full walk.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cinav.errors import ConfigError
+from cinav.simulate.rooms import Room, cast
+from cinav.simulate.rooms import room as get_room
+from cinav.tof.camera import SR3000, ToFFrame, measure, pixel_rays
+from cinav.tof.mount import Mount
+from cinav.tof.reliability import filter_points
+
+__all__ = [
+    "PATHS",
+    "ToFOdometryModel",
+    "ToFTravel",
+    "ToFWalkConfig",
+    "nominal_path",
+    "simulate_tof_travel",
+    "simulate_tof_walk",
+]
+
+PATHS = ("cw", "ccw", "zz")
+
+# clockwise wall-following loops (plan view, x east, y north), start mid south wall
+_CW = {
+    "125": [(4.0, 0.7), (0.7, 0.7), (0.7, 6.63), (4.7, 6.63), (4.7, 10.3), (7.0, 10.3),
+            (7.0, 0.7)],
+    "126": [(4.25, 0.7), (1.0, 0.7), (1.0, 13.3), (7.5, 13.3), (7.5, 11.0), (6.3, 11.0),
+            (6.3, 6.5), (7.5, 6.5), (7.5, 0.7)],
+    "empty": [(4.0, 0.7), (0.7, 0.7), (0.7, 10.3), (7.3, 10.3), (7.3, 0.7)],
+}  # fmt: skip
+_ZZ = {
+    "125": [(0.7, 0.7), (7.0, 0.7), (7.0, 2.5), (0.7, 2.5), (0.7, 4.3), (7.0, 4.3),
+            (7.0, 6.1), (0.7, 6.1)],
+    "126": [(1.0, 0.7), (6.3, 0.7), (6.3, 3.2), (1.0, 3.2), (1.0, 5.7), (6.3, 5.7),
+            (6.3, 8.2), (1.0, 8.2), (1.0, 10.7), (6.3, 10.7), (6.3, 13.3), (1.0, 13.3)],
+    "empty": [(0.7, 0.7), (7.3, 0.7), (7.3, 3.9), (0.7, 3.9), (0.7, 7.1), (7.3, 7.1),
+              (7.3, 10.3), (0.7, 10.3)],
+}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class ToFOdometryModel:
+    """Odometry errors of the Pioneer (standard deviations of per-walk and per-step terms)."""
+
+    scale_sd: float = 0.01  # per walk: common wheel-diameter error
+    turn_sd: float = 0.04  # per walk: heading error ∝ angle turned (wheelbase error)
+    drift_sd_rad_per_m: float = 0.004  # per walk: unequal wheels → heading drift
+    step_sd_m: float = 0.003  # per step, × √(step/m)
+    slip_sd: float = 0.03  # per step, × |turn| (slip while turning)
+
+
+@dataclass(frozen=True)
+class ToFWalkConfig:
+    """Everything that defines a simulated ToF walk besides room, path and seed."""
+
+    frame_spacing_m: float = 0.1163
+    corner_window_m: float = 0.6
+    wobble_m: float = 0.03
+    odometry: ToFOdometryModel = field(default_factory=ToFOdometryModel)
+    mount: Mount = field(default_factory=Mount)
+    camera: SR3000 = field(default_factory=SR3000)
+    backend: str = "auto"
+
+
+def nominal_path(room_name: str, path: str) -> tuple[np.ndarray, bool]:
+    """Polyline vertices (k, 2) metres and whether the path is a closed loop."""
+    if path not in PATHS:
+        raise ConfigError(f"path must be one of {PATHS}, got {path!r}")
+    key = str(room_name)
+    if key not in _CW:
+        raise ConfigError(f"room must be one of {sorted(_CW)}, got {room_name!r}")
+    if path == "zz":
+        return np.array(_ZZ[key], dtype=float), False
+    v = np.array(_CW[key], dtype=float)
+    if path == "ccw":
+        v = np.vstack([v[:1], v[:0:-1]])
+    return v, True
+
+
+def _densify(v: np.ndarray, closed: bool, step: float = 0.01) -> np.ndarray:
+    pts = np.vstack([v, v[:1]]) if closed else v
+    out = []
+    for a, b in itertools.pairwise(pts):
+        n = max(int(np.ceil(np.linalg.norm(b - a) / step)), 1)
+        out.append(a + (b - a) * (np.arange(n)[:, None] / n))
+    if not closed:
+        out.append(pts[-1:])
+    return np.vstack(out)
+
+
+def _smooth(p: np.ndarray, k: int, closed: bool) -> np.ndarray:
+    ker = np.ones(k) / k
+    mode = "wrap" if closed else "edge"
+    q = np.pad(p, ((k // 2, k - 1 - k // 2), (0, 0)), mode=mode)
+    return np.stack([np.convolve(q[:, i], ker, mode="valid") for i in range(2)], axis=1)
+
+
+def _world_poses(
+    room_name: str, path: str, rng: np.random.Generator, cfg: ToFWalkConfig
+) -> np.ndarray:
+    v, closed = nominal_path(room_name, path)
+    p = _densify(v, closed)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    if cfg.wobble_m > 0:
+        t = np.gradient(p, axis=0)
+        nrm = np.stack([-t[:, 1], t[:, 0]], 1) / np.linalg.norm(t, axis=1, keepdims=True)
+        total = s[-1] + (0.01 if closed else 0.0)
+        ks = rng.integers(2, 6, size=3) if closed else rng.uniform(1.5, 5.0, size=3)
+        ph = rng.uniform(0, 2 * np.pi, 3)
+        amp = cfg.wobble_m * rng.uniform(0.3, 1.0, 3) / np.sqrt(3)
+        off = sum(
+            a * np.sin(2 * np.pi * k * s / total + f) for a, k, f in zip(amp, ks, ph, strict=True)
+        )
+        p = p + nrm * off[:, None]
+    p = _smooth(p, max(int(cfg.corner_window_m / 0.01), 1), closed)
+    if closed:
+        p = np.vstack([p, p[:1]])
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    n = int(np.floor(s[-1] / cfg.frame_spacing_m)) + 1
+    sf = np.arange(n) * cfg.frame_spacing_m
+    xy = np.stack([np.interp(sf, s, p[:, 0]), np.interp(sf, s, p[:, 1])], axis=1)
+    d = np.gradient(p, axis=0)
+    th = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+    return np.column_stack([xy, np.interp(sf, s, th)])
+
+
+def _to_start_frame(world: np.ndarray) -> np.ndarray:
+    """World poses (m, rad) → start frame (mm, degrees)."""
+    d = world[:, :2] - world[0, :2]
+    c, s = np.cos(world[0, 2]), np.sin(world[0, 2])
+    x = c * d[:, 0] + s * d[:, 1]
+    y = -s * d[:, 0] + c * d[:, 1]
+    return np.column_stack([x * 1000, y * 1000, np.degrees(world[:, 2] - world[0, 2])])
+
+
+def _odometry(world: np.ndarray, rng: np.random.Generator, m: ToFOdometryModel) -> np.ndarray:
+    d = np.diff(world[:, :2], axis=0)
+    th = world[:, 2]
+    ds = np.cos(th[:-1]) * d[:, 0] + np.sin(th[:-1]) * d[:, 1]
+    dth = np.diff(th)
+    scale = 1 + m.scale_sd * rng.standard_normal()
+    turn = 1 + m.turn_sd * rng.standard_normal()
+    drift = m.drift_sd_rad_per_m * rng.standard_normal()
+    k = len(ds)
+    ds_o = ds * scale + m.step_sd_m * np.sqrt(np.abs(ds)) * rng.standard_normal(k)
+    dth_o = dth * turn + drift * np.abs(ds) + m.slip_sd * np.abs(dth) * rng.standard_normal(k)
+    out = np.zeros_like(world)
+    out[0] = world[0]
+    for i in range(k):
+        mid = out[i, 2] + dth_o[i] / 2
+        out[i + 1, 0] = out[i, 0] + ds_o[i] * np.cos(mid)
+        out[i + 1, 1] = out[i, 1] + ds_o[i] * np.sin(mid)
+        out[i + 1, 2] = out[i, 2] + dth_o[i]
+    return out
+
+
+@dataclass
+class ToFTravel:
+    """A simulated ToF walk: the arrays write_tof_walk takes, plus the world poses."""
+
+    room: str
+    path: str
+    seed: int
+    amplitudes: np.ndarray  # (n, 144, 176) uint16
+    distances: np.ndarray  # (n, 144, 176) uint16 mm
+    x: np.ndarray  # (n, 144, 176) int16 mm, raw camera frame
+    y: np.ndarray
+    z: np.ndarray
+    odometry: np.ndarray  # (n, 3) mm, mm, deg, start frame
+    true_poses: np.ndarray  # (n, 3) mm, mm, deg, start frame
+    world_poses: np.ndarray  # (n, 3) m, m, rad, room plan
+    clouds_camera: list[np.ndarray]  # (k_i, 3) mm, upright camera frame
+    clouds_robot: list[np.ndarray]  # (k_i, 3) mm, robot frame
+
+    def __len__(self) -> int:
+        return len(self.odometry)
+
+
+def render_frame(
+    rm: Room, table: np.ndarray, pose: np.ndarray, rng: np.random.Generator,
+    cfg: ToFWalkConfig, rays: np.ndarray,
+) -> ToFFrame:  # fmt: skip
+    """One camera frame at world robot pose (x m, y m, θ rad)."""
+    R, t = cfg.mount.camera_pose(pose)
+    hit = cast(t, rays @ R.T, table, backend=cfg.backend)
+    return measure(
+        hit.range, hit.cos, hit.reflectivity, rng,
+        specular=hit.specular, camera=cfg.camera, rays=rays,
+    )  # fmt: skip
+
+
+def simulate_tof_travel(
+    room: str | int,
+    path: str,
+    seed: int = 0,
+    max_frames: int | None = None,
+    config: ToFWalkConfig | None = None,
+) -> ToFTravel:
+    """Simulate one walk of appendix E in room ``"125"``, ``"126"`` or ``"empty"``."""
+    cfg = config or ToFWalkConfig()
+    name = str(room)
+    if seed < 0:
+        raise ConfigError(f"seed must be ≥ 0, got {seed}")
+    if max_frames is not None and max_frames < 1:
+        raise ConfigError(f"max_frames must be ≥ 1, got {max_frames}")
+    rm = get_room(name)
+    ss_path, ss_odo, ss_frames = np.random.SeedSequence(seed).spawn(3)
+    world = _world_poses(name, path, np.random.default_rng(ss_path), cfg)
+    odo_world = _odometry(world, np.random.default_rng(ss_odo), cfg.odometry)
+    if max_frames is not None:
+        world, odo_world = world[:max_frames], odo_world[:max_frames]
+    n = len(world)
+    cam = cfg.camera
+    rays = pixel_rays(cam.width, cam.height, cam.fov_deg)
+    table = rm.table()
+    shape = (n, cam.height, cam.width)
+    amp, dist = np.empty(shape, np.uint16), np.empty(shape, np.uint16)
+    xs, ys, zs = (np.empty(shape, np.int16) for _ in range(3))
+    cc, cr = [], []
+    for i, child in enumerate(ss_frames.spawn(n)):
+        f = render_frame(rm, table, world[i], np.random.default_rng(child), cfg, rays)
+        amp[i], dist[i], xs[i], ys[i], zs[i] = f.amplitude, f.distance, f.x, f.y, f.z
+        c, r = filter_points(f.amplitude, f.distance, f.x, f.y, f.z, mount=cfg.mount)
+        cc.append(c)
+        cr.append(r)
+    return ToFTravel(
+        name, path, seed, amp, dist, xs, ys, zs, _to_start_frame(odo_world),
+        _to_start_frame(world), world, cc, cr,
+    )  # fmt: skip
+
+
+def simulate_tof_walk(
+    room: str | int,
+    path: str,
+    out_dir: str | Path,
+    seed: int = 0,
+    max_frames: int | None = None,
+    overwrite: bool = False,
+    config: ToFWalkConfig | None = None,
+) -> Path:
+    """Simulate a walk and write it in the format of appendix E.2 plus ``walk.json``."""
+    from cinav.datasets.tof_walk import write_tof_walk
+    from cinav.io import atomic_write_json
+
+    cfg = config or ToFWalkConfig()
+    t = simulate_tof_travel(room, path, seed, max_frames, cfg)
+    folder = write_tof_walk(
+        out_dir, amplitudes=t.amplitudes, distances=t.distances, x=t.x, y=t.y, z=t.z,
+        odometry=t.odometry, true_poses=t.true_poses, clouds_camera=t.clouds_camera,
+        clouds_robot=t.clouds_robot, overwrite=overwrite,
+    )  # fmt: skip
+    d = t.world_poses
+    meta = {
+        "generator": "cinav.simulate.tof_walk",
+        "room": t.room,
+        "path": t.path,
+        "seed": seed,
+        "max_frames": max_frames,
+        "frames": len(t),
+        "length_m": float(np.linalg.norm(np.diff(d[:, :2], axis=0), axis=1).sum()),
+        "final_odometry_error_mm": float(np.linalg.norm(t.odometry[-1, :2] - t.true_poses[-1, :2])),
+        "config": asdict(cfg),
+    }
+    atomic_write_json(Path(folder) / "walk.json", meta)
+    return Path(folder)

@@ -1,0 +1,125 @@
+"""cinav.simulate.rooms and tof_walk: caster twins, paths, odometry, determinism, files."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from cinav.simulate import rooms
+from cinav.simulate.tof_walk import ToFWalkConfig, _world_poses, simulate_tof_travel
+from cinav.tof import Mount, pixel_rays
+
+
+@pytest.mark.skipif(not rooms.HAVE_NUMBA, reason="numba not installed")
+@pytest.mark.parametrize("name", ["125", "126", "empty"])
+def test_numba_caster_equals_numpy(name):
+    rm = rooms.room(name)
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        pose = [rng.uniform(1, rm.width_m - 1), rng.uniform(1, 6), rng.uniform(-3, 3)]
+        R, t = Mount().camera_pose(pose)
+        d = pixel_rays() @ R.T
+        a = rooms.cast(t, d, rm.table(), backend="numba")
+        b = rooms.cast(t, d, rm.table(), backend="numpy")
+        assert (a.index == b.index).mean() > 0.999
+        same = a.index == b.index
+        np.testing.assert_allclose(a.range[same], b.range[same], rtol=1e-12)
+        assert (a.index >= 0).all()  # a closed room: every ray hits something
+
+
+def test_room_areas_follow_appendix_e1():
+    assert rooms.room("125").area_m2 == pytest.approx(88.0)
+    assert rooms.room("126").area_m2 == pytest.approx(119.0)
+    assert any(r.specular for r in rooms.room("125").rects)
+    assert not any(r.specular for r in rooms.room("empty").rects)
+
+
+@pytest.mark.parametrize("path", ["cw", "ccw"])
+def test_wall_following_loop_closes(path):
+    w = _world_poses("125", path, np.random.default_rng(0), ToFWalkConfig())
+    assert abs(len(w) - 269) <= 4
+    assert np.linalg.norm(w[-1, :2] - w[0, :2]) < 0.15
+    turned = np.degrees(w[-1, 2] - w[0, 2])
+    assert turned == pytest.approx(-360 if path == "cw" else 360, abs=5)
+
+
+def test_paths_stay_inside_the_room_and_clear_of_obstacles():
+    for name in ("125", "126", "empty"):
+        rm = rooms.room(name)
+        for path in ("cw", "ccw", "zz"):
+            w = _world_poses(name, path, np.random.default_rng(1), ToFWalkConfig())
+            assert (w[:, 0] > 0.4).all() and (w[:, 0] < rm.width_m - 0.4).all()
+            assert (w[:, 1] > 0.4).all() and (w[:, 1] < rm.length_m - 0.4).all()
+            for x0, x1, y0, y1 in rm.obstacles:
+                inside = (w[:, 0] > x0 - 0.3) & (w[:, 0] < x1 + 0.3)
+                inside &= (w[:, 1] > y0 - 0.3) & (w[:, 1] < y1 + 0.3)
+                assert not inside.any(), (name, path)
+
+
+def test_short_travel_arrays_odometry_and_determinism():
+    a = simulate_tof_travel("125", "cw", seed=3, max_frames=6)
+    assert a.amplitudes.shape == (6, 144, 176) and a.amplitudes.dtype == np.uint16
+    assert a.distances.dtype == np.uint16 and a.x.dtype == np.int16
+    np.testing.assert_array_equal(a.true_poses[0], [0, 0, 0])
+    np.testing.assert_array_equal(a.odometry[0], [0, 0, 0])
+    assert 5000 < len(a.clouds_robot[0]) < 25344
+    assert (a.clouds_robot[0][:, 2] > 10).all()
+    b = simulate_tof_travel("125", "cw", seed=3, max_frames=6)
+    for k in ("amplitudes", "distances", "x", "y", "z", "odometry", "true_poses"):
+        np.testing.assert_array_equal(getattr(a, k), getattr(b, k))
+    c = simulate_tof_travel("125", "cw", seed=4, max_frames=6)
+    assert not np.array_equal(a.distances, c.distances)
+
+
+def test_odometry_drifts_over_the_loop():
+    cfg = ToFWalkConfig()
+    from cinav.simulate.tof_walk import _odometry, _to_start_frame
+
+    w = _world_poses("125", "cw", np.random.default_rng(0), cfg)
+    errs = []
+    for s in range(5):
+        o = _to_start_frame(_odometry(w, np.random.default_rng(s), cfg.odometry))
+        t = _to_start_frame(w)
+        errs.append(np.linalg.norm(o[-1, :2] - t[-1, :2]))
+        assert np.linalg.norm(o[1, :2] - t[1, :2]) < 10  # small after one step
+    assert np.median(errs) > 100  # mm: drift accumulates
+
+
+def test_writes_a_walk_folder(tmp_path):
+    pytest.importorskip("cinav.datasets.tof_walk")
+    from cinav.simulate.tof_walk import simulate_tof_walk
+
+    folder = simulate_tof_walk("empty", "zz", tmp_path / "w", seed=1, max_frames=3)
+    meta = json.loads((folder / "walk.json").read_text())
+    assert meta["frames"] == 3 and meta["room"] == "empty"
+    assert (folder / "distancias.dat").stat().st_size == 3 * 144 * 176 * 2
+
+
+def test_cli_errors_are_one_line(tmp_path, capsys):
+    from cinav.cli import main
+
+    rc = main(
+        ["simulate", "tof-walk", "--room", "127", "--path", "cw", "--out", str(tmp_path / "w")]
+    )
+    _, err = capsys.readouterr()
+    assert rc == 1 and len(err.splitlines()) == 1 and "room" in err
+
+
+def test_written_tof_walk_reads_back(tmp_path):
+    from cinav.datasets import open as open_dataset
+    from cinav.datasets.tof_walk import read_tof_walk
+    from cinav.simulate.tof_walk import simulate_tof_travel, simulate_tof_walk
+
+    simulate_tof_walk("125", "cw", tmp_path / "w", seed=3, max_frames=6)
+    walk = read_tof_walk(tmp_path / "w")
+    sim = simulate_tof_travel("125", "cw", 3, max_frames=6)
+    assert len(walk) == 6
+    for name in ("amplitudes", "distances", "x", "y", "z"):
+        np.testing.assert_array_equal(getattr(walk, name), getattr(sim, name))
+    np.testing.assert_allclose(walk.odometry, sim.odometry, atol=1e-3)
+    np.testing.assert_allclose(walk.true_poses, sim.true_poses, atol=1e-3)
+    mat = walk.mat()
+    assert "secuenciaPuntos" in mat and "posiciones" in mat
+    assert type(open_dataset(tmp_path / "w")).__name__ == type(walk).__name__
