@@ -47,6 +47,7 @@ def test_formats_is_a_plain_dict_of_detector_loader_description():
         "tof-walk",
         "7scenes",
         "tum-rgbd",
+        "rosbag",
         "optical-travel",
         "frame-aligned",
     ]

@@ -41,6 +41,7 @@ from cinav.datasets.optical_walk import (
     read_walk,
     write_travel,
 )
+from cinav.datasets.rosbag import looks_like_rosbag, read_rosbag
 from cinav.datasets.sevenscenes import looks_like_sevenscenes, read_sevenscenes
 from cinav.datasets.tof_walk import looks_like_tof_walk, read_tof_walk
 from cinav.datasets.tum import looks_like_tum_rgbd, read_tum_rgbd
@@ -95,6 +96,12 @@ FORMATS: dict[str, DatasetFormat] = {
         looks_like_tum_rgbd,
         read_tum_rgbd,
         "TUM RGB-D: depth.txt + depth/*.png (value/5000 m) + groundtruth.txt",
+    ),
+    "rosbag": DatasetFormat(
+        looks_like_rosbag,
+        read_rosbag,
+        "ROS 1 .bag or ROS 2 bag folder: depth Image/PointCloud2 + nav_msgs/Odometry "
+        "(needs cinav[ros])",
     ),
     "optical-travel": DatasetFormat(
         looks_like_travel,
