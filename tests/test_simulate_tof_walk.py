@@ -123,3 +123,21 @@ def test_written_tof_walk_reads_back(tmp_path):
     mat = walk.mat()
     assert "secuenciaPuntos" in mat and "posiciones" in mat
     assert type(open_dataset(tmp_path / "w")).__name__ == type(walk).__name__
+
+
+def test_same_seed_same_bytes_including_the_mat_file(tmp_path):
+    import hashlib
+    import time
+
+    from cinav.simulate.tof_walk import simulate_tof_walk
+
+    def digest(folder):
+        return {f.name: hashlib.sha256(f.read_bytes()).hexdigest() for f in folder.iterdir()}
+
+    simulate_tof_walk("126", "zz", tmp_path / "a", seed=2, max_frames=4)
+    time.sleep(1.1)  # the MAT header's creation time would differ now
+    simulate_tof_walk("126", "zz", tmp_path / "b", seed=2, max_frames=4)
+    assert digest(tmp_path / "a") == digest(tmp_path / "b")
+    import scipy.io
+
+    assert "secuenciaPuntos" in scipy.io.loadmat(tmp_path / "a" / "secuencia.mat")

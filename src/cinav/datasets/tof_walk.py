@@ -248,8 +248,15 @@ def write_tof_walk(
         mat_path = tmp / MAT_FILE
         scipy.io.savemat(mat_path, mdict, do_compression=True)
         with open(mat_path, "rb+") as fh:
+            # the MAT-5 header's 116 text bytes carry a creation time; fix them so that the
+            # same input gives the same bytes (the rest of the header is left as written)
+            fh.write(_MAT_HEADER_TEXT)
+            fh.flush()
             os.fsync(fh.fileno())
     return target
+
+
+_MAT_HEADER_TEXT = b"MATLAB 5.0 MAT-file, written by cinav (thesis appendix E.2)".ljust(116, b" ")
 
 
 def read_tof_walk(folder: str | os.PathLike[str]) -> TofWalk:
