@@ -1,0 +1,216 @@
+r"""Neural Gas vector quantisation of a 3D point cloud, and a k-means baseline.
+
+Thesis appendix B.2 (eqs. B.5-B.7) and section 3.2.2: the codebook that the Evolution Strategy
+registers. The online rule is Martinetz's rank-based update
+
+    w_i ← w_i + ε(t) · exp(−k_i / λ(t)) · (v − w_i),
+
+with ``k_i`` the number of codevectors closer to the sample ``v`` than ``w_i`` and the standard
+exponential schedules ``ε(t) = ε_i (ε_f/ε_i)^{t/t_max}``, ``λ(t) = λ_i (λ_f/λ_i)^{t/t_max}``.
+The batch variant (Cottrell et al., 2006) replaces every codevector, once per epoch, by the
+rank-weighted mean ``w_i = Σ_v h(k_i(v)) v / Σ_v h(k_i(v))`` with ``h(k) = exp(−k/λ)``; it is
+the same energy minimised by a Newton-like step and is far faster in numpy.
+
+Decisions: codevectors start at distinct random samples; online training visits the samples in
+a fresh random order every epoch; batch training anneals λ over the epochs (ε has no role).
+"""
+
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+from sklearn.base import BaseEstimator
+from sklearn.cluster import KMeans
+
+from cinav.errors import ConfigError, InputError
+from cinav.lattice._validation import as_real_array, check_random_state
+
+__all__ = ["KMeansCodebook", "NeuralGas", "neural_gas", "quantization_error"]
+
+_MODES = ("online", "batch")
+
+
+def quantization_error(X: object, codebook: object) -> float:
+    """Mean Euclidean distance from each sample to its nearest codevector."""
+    from scipy.spatial import cKDTree
+
+    x = as_real_array("X", X, 2)
+    d, _ = cKDTree(as_real_array("codebook", codebook, 2)).query(x)
+    return float(d.mean())
+
+
+def _schedule(start: float, end: float, frac: np.ndarray | float) -> np.ndarray | float:
+    return start * (end / start) ** frac
+
+
+def _check_pair(name: str, value: object) -> tuple[float, float]:
+    try:
+        a, b = (float(v) for v in value)  # type: ignore[union-attr]
+    except Exception:
+        raise ConfigError(f"{name}: expected a pair (initial, final), got {value!r}") from None
+    if not (np.isfinite(a) and np.isfinite(b) and a > 0 and b > 0):
+        raise ConfigError(f"{name}: expected two positive finite values, got {value!r}")
+    return a, b
+
+
+def _init(x: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    if n > x.shape[0]:
+        raise InputError(f"X: expected at least n_codevectors={n} samples, got {x.shape[0]}")
+    return x[rng.choice(x.shape[0], n, replace=False)].astype(np.float64)
+
+
+def _online(x, w, n_epochs, eps, lam, rng):
+    n = x.shape[0]
+    t_max = n_epochs * n
+    steps = np.arange(t_max) / max(t_max - 1, 1)
+    e_t = _schedule(eps[0], eps[1], steps)
+    l_t = _schedule(lam[0], lam[1], steps)
+    order = np.concatenate([rng.permutation(n) for _ in range(n_epochs)])
+    for t, idx in enumerate(order):
+        v = x[idx]
+        diff = v - w
+        d2 = np.einsum("ij,ij->i", diff, diff)
+        ranks = np.empty(len(w))
+        ranks[np.argsort(d2, kind="stable")] = np.arange(len(w))
+        w += (e_t[t] * np.exp(-ranks / l_t[t]))[:, None] * diff
+    return w
+
+
+def _batch(x, w, n_epochs, lam, chunk=4096):
+    k = len(w)
+    lams = _schedule(lam[0], lam[1], np.arange(n_epochs) / max(n_epochs - 1, 1))
+    for l_e in lams:
+        num = np.zeros_like(w)
+        den = np.zeros(k)
+        for s in range(0, x.shape[0], chunk):
+            xc = x[s : s + chunk]
+            d2 = (xc**2).sum(1)[:, None] - 2 * xc @ w.T + (w**2).sum(1)[None, :]
+            ranks = np.empty(d2.shape)
+            np.put_along_axis(
+                ranks, np.argsort(d2, axis=1), np.arange(k, dtype=float)[None, :], axis=1
+            )
+            h = np.exp(-ranks / l_e)  # (chunk, k)
+            num += h.T @ xc
+            den += h.sum(0)
+        w = num / den[:, None]
+    return w
+
+
+def neural_gas(
+    X: object,
+    n_codevectors: int = 100,
+    *,
+    n_epochs: int | None = None,
+    eps: tuple[float, float] = (0.5, 0.005),
+    lam: tuple[float, float] | None = None,
+    mode: str = "online",
+    random_state: object = None,
+) -> np.ndarray:
+    """Fit a Neural Gas codebook to ``X`` (n, d) and return it, shape (n_codevectors, d).
+
+    ``n_epochs`` defaults to 5 (online) or 30 (batch); ``lam`` to ``(n_codevectors / 2, 0.01)``.
+    See :class:`NeuralGas`.
+
+    Examples
+    --------
+    >>> X = np.random.default_rng(0).normal(size=(300, 3))
+    >>> neural_gas(X, 10, mode="batch", random_state=0).shape
+    (10, 3)
+    """
+    ng = NeuralGas(
+        n_codevectors, n_epochs=n_epochs, eps=eps, lam=lam, mode=mode, random_state=random_state
+    )
+    return ng.fit(X).codebook_
+
+
+class NeuralGas(BaseEstimator):
+    """Neural Gas network (thesis appendix B.2, eqs. B.5-B.7).
+
+    Parameters
+    ----------
+    n_codevectors : int
+        Number of codevectors (the thesis uses 100-400).
+    n_epochs : int, optional
+        Passes over the data; default 5 (online) or 30 (batch).
+    eps : (float, float)
+        Initial and final step size ε (online mode).
+    lam : (float, float), optional
+        Initial and final neighbourhood range λ; default ``(n_codevectors / 2, 0.01)``.
+    mode : {"online", "batch"}
+        Per-sample rule of eq. B.5, or batch Neural Gas.
+    random_state : None, int or Generator
+
+    Attributes
+    ----------
+    codebook_ : ndarray, shape (n_codevectors, d)
+    quantization_error_ : float
+        Mean distance from the training samples to their nearest codevector.
+    """
+
+    def __init__(
+        self,
+        n_codevectors: int = 100,
+        *,
+        n_epochs: int | None = None,
+        eps: tuple[float, float] = (0.5, 0.005),
+        lam: tuple[float, float] | None = None,
+        mode: str = "online",
+        random_state: object = None,
+    ) -> None:
+        self.n_codevectors = n_codevectors
+        self.n_epochs = n_epochs
+        self.eps = eps
+        self.lam = lam
+        self.mode = mode
+        self.random_state = random_state
+
+    def fit(self, X: object, y: object = None) -> NeuralGas:
+        """Fit the codebook to the samples ``X`` (n, d); returns self."""
+        x = as_real_array("X", X, 2).astype(np.float64, copy=False)
+        n = self.n_codevectors
+        if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 1:
+            raise ConfigError(f"n_codevectors: expected a positive integer, got {n!r}")
+        if self.mode not in _MODES:
+            raise ConfigError(f"mode: expected one of {_MODES}, got {self.mode!r}")
+        epochs = (
+            self.n_epochs if self.n_epochs is not None else (5 if self.mode == "online" else 30)
+        )
+        if isinstance(epochs, bool) or not isinstance(epochs, numbers.Integral) or epochs < 1:
+            raise ConfigError(f"n_epochs: expected a positive integer, got {epochs!r}")
+        eps = _check_pair("eps", self.eps)
+        lam = _check_pair("lam", self.lam if self.lam is not None else (n / 2, 0.01))
+        rng = check_random_state(self.random_state)
+        w = _init(x, int(n), rng)
+        if self.mode == "online":
+            w = _online(x, w, int(epochs), eps, lam, rng)
+        else:
+            w = _batch(x, w, int(epochs), lam)
+        self.codebook_ = w
+        self.quantization_error_ = quantization_error(x, w)
+        return self
+
+
+class KMeansCodebook(BaseEstimator):
+    """k-means codebook baseline (sklearn's :class:`~sklearn.cluster.KMeans`, seeded).
+
+    Attributes
+    ----------
+    codebook_ : ndarray, shape (n_codevectors, d)
+    quantization_error_ : float
+    """
+
+    def __init__(self, n_codevectors: int = 100, *, n_init: int = 1, random_state: object = None):
+        self.n_codevectors = n_codevectors
+        self.n_init = n_init
+        self.random_state = random_state
+
+    def fit(self, X: object, y: object = None) -> KMeansCodebook:
+        """Fit k-means to ``X`` (n, d); returns self."""
+        x = as_real_array("X", X, 2).astype(np.float64, copy=False)
+        rng = check_random_state(self.random_state)
+        seed = int(rng.integers(2**31 - 1))
+        km = KMeans(self.n_codevectors, n_init=self.n_init, random_state=seed).fit(x)
+        self.codebook_ = km.cluster_centers_
+        self.quantization_error_ = quantization_error(x, self.codebook_)
+        return self

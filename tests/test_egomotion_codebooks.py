@@ -1,0 +1,90 @@
+"""Neural Gas, SOM and the k-means baseline (thesis appendix B.1-B.2)."""
+
+import numpy as np
+import pytest
+
+from cinav.egomotion.neural_gas import KMeansCodebook, NeuralGas, neural_gas, quantization_error
+from cinav.egomotion.som import SOM, som
+from cinav.errors import ConfigError
+
+
+@pytest.fixture(scope="module")
+def two_planes():
+    rng = np.random.default_rng(0)
+    n = 1000
+    a = np.c_[rng.uniform(0, 1000, (n, 2)), np.zeros(n)]
+    b = np.c_[rng.uniform(0, 1000, (n, 2)), np.full(n, 600.0)]
+    return np.r_[a, b]
+
+
+def _between(cb, tol=50.0):
+    z = cb[:, 2]
+    return int(((z > tol) & (z < 600 - tol)).sum())
+
+
+@pytest.mark.parametrize("mode", ["online", "batch"])
+def test_neural_gas_puts_no_node_between_planes_but_som_does(two_planes, mode):
+    ng = NeuralGas(49, mode=mode, random_state=0).fit(two_planes).codebook_
+    sm = SOM((7, 7), random_state=0).fit(two_planes).codebook_
+    assert ng.shape == sm.shape == (49, 3)
+    assert _between(ng) <= 1
+    assert _between(sm) >= _between(ng) + 4
+
+
+@pytest.mark.parametrize("mode", ["online", "batch"])
+def test_neural_gas_quantisation_error_close_to_kmeans(two_planes, mode):
+    km = KMeansCodebook(50, random_state=0).fit(two_planes).quantization_error_
+    ng = NeuralGas(50, mode=mode, random_state=0).fit(two_planes)
+    assert ng.quantization_error_ < 1.2 * km
+    # and far better than the initial random samples
+    rng = np.random.default_rng(0)
+    init = two_planes[rng.choice(len(two_planes), 50, replace=False)]
+    assert ng.quantization_error_ < 0.9 * quantization_error(two_planes, init)
+
+
+@pytest.mark.parametrize(
+    "est",
+    [
+        NeuralGas(20, mode="online", n_epochs=2, random_state=3),
+        NeuralGas(20, mode="batch", random_state=3),
+        SOM((4, 5), n_epochs=2, random_state=3),
+        KMeansCodebook(20, random_state=3),
+    ],
+)
+def test_estimator_contract_fit_returns_self_and_is_seeded(two_planes, est):
+    from sklearn.base import clone
+
+    assert est.fit(two_planes) is est
+    again = clone(est).fit(two_planes)
+    np.testing.assert_array_equal(est.codebook_, again.codebook_)
+    other = clone(est).set_params(random_state=4).fit(two_planes)
+    assert not np.array_equal(est.codebook_, other.codebook_)
+
+
+def test_function_twins_match_classes(two_planes):
+    np.testing.assert_array_equal(
+        neural_gas(two_planes, 10, mode="batch", random_state=1),
+        NeuralGas(10, mode="batch", random_state=1).fit(two_planes).codebook_,
+    )
+    np.testing.assert_array_equal(
+        som(two_planes, (3, 3), n_epochs=1, random_state=1),
+        SOM((3, 3), n_epochs=1, random_state=1).fit(two_planes).codebook_,
+    )
+
+
+def test_online_single_step_follows_eq_b5():
+    # two codevectors, one sample: the nearest moves by eps, the other by eps*exp(-1/lam)
+    w0 = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]])
+    from cinav.egomotion import neural_gas as mod
+
+    v = np.array([[2.0, 0.0, 0.0]])
+    w = mod._online(v, w0.copy(), 1, (0.5, 0.5), (2.0, 2.0), np.random.default_rng(0))
+    np.testing.assert_allclose(w[0], 0.5 * v[0])
+    np.testing.assert_allclose(w[1], w0[1] + 0.5 * np.exp(-0.5) * (v[0] - w0[1]))
+
+
+def test_bad_parameters_raise(two_planes):
+    with pytest.raises(ConfigError):
+        NeuralGas(10, mode="nope").fit(two_planes)
+    with pytest.raises(ConfigError):
+        NeuralGas(0).fit(two_planes)
