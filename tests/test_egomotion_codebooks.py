@@ -88,3 +88,17 @@ def test_bad_parameters_raise(two_planes):
         NeuralGas(10, mode="nope").fit(two_planes)
     with pytest.raises(ConfigError):
         NeuralGas(0).fit(two_planes)
+
+
+def test_batch_neural_gas_never_returns_nan_codevectors():
+    # found on a simulated ToF frame: with λ decayed to 0.01 a codevector that is no sample's
+    # near winner gets zero weight (0/0) — it must keep its place instead
+    from cinav.egomotion.neural_gas import NeuralGas
+    from cinav.simulate.tof_walk import simulate_tof_travel
+    from cinav.tof.reliability import filter_points
+
+    t = simulate_tof_travel("125", "cw", 0, max_frames=38)
+    i = 37  # a frame facing the far wall: 121 reliable points for 100 codevectors
+    _, robot = filter_points(t.amplitudes[i], t.distances[i], t.x[i], t.y[i], t.z[i])
+    cb = NeuralGas(100, mode="batch", n_epochs=10, random_state=i).fit(robot[:, :2]).codebook_
+    assert np.isfinite(cb).all()

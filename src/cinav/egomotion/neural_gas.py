@@ -93,7 +93,10 @@ def _batch(x, w, n_epochs, lam, chunk=4096):
             h = np.exp(-ranks / l_e)  # (chunk, k)
             num += h.T @ xc
             den += h.sum(0)
-        w = num / den[:, None]
+        # a codevector ranked far from every sample gets zero weight once λ is small: it
+        # keeps its place instead of becoming 0/0
+        live = den > 1e-300
+        w = np.where(live[:, None], num / np.where(live, den, 1.0)[:, None], w)
     return w
 
 
