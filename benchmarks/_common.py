@@ -306,3 +306,12 @@ def write_json(path: Path, payload: dict[str, Any]) -> None:
     plain = json.loads(json.dumps(payload, default=_jsonable, allow_nan=False))
     atomic_write_json(path, plain, sort_keys=False)
     print(f"\nwrote {path}", file=sys.stderr)
+
+
+def standard_main(doc: str, run: Callable[[bool, int], dict[str, Any]], argv=None) -> int:
+    """``--quick/--seed/--json`` handling shared by the benchmark scripts."""
+    args = make_parser(doc.splitlines()[0]).parse_args(argv)
+    payload = run(args.quick, args.seed)
+    if args.json:
+        write_json(args.json, payload)
+    return 0

@@ -35,12 +35,11 @@ from _common import (
     goal,
     load_note,
     machine_info,
-    make_parser,
     peak_memory,
     print_machine,
     print_table,
+    standard_main,
     time_call,
-    write_json,
 )
 from cinav.errors import CinavError
 from cinav.lattice import (
@@ -578,11 +577,7 @@ def run(quick: bool, seed: int) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = make_parser(__doc__.splitlines()[0]).parse_args(argv)
-    payload = run(args.quick, args.seed)
-    if args.json:
-        write_json(args.json, payload)
-    return 0
+    return standard_main(__doc__, run, argv)
 
 
 if __name__ == "__main__":

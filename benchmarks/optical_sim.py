@@ -32,11 +32,10 @@ import numpy as np
 from _common import (
     load_note,
     machine_info,
-    make_parser,
     print_machine,
     print_table,
+    standard_main,
     time_call,
-    write_json,
 )
 from cinav.simulate.optical_walk import simulate_travel, simulate_walk
 from cinav.simulate.render import HAVE_NUMBA, Scene
@@ -234,11 +233,7 @@ def run(quick: bool, seed: int) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = make_parser(__doc__.splitlines()[0]).parse_args(argv)
-    payload = run(args.quick, args.seed)
-    if args.json:
-        write_json(args.json, payload)
-    return 0
+    return standard_main(__doc__, run, argv)
 
 
 if __name__ == "__main__":

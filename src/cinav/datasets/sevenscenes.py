@@ -176,8 +176,14 @@ def looks_like_sevenscenes(path: str | os.PathLike[str]) -> bool:
         return False
 
 
-def read_depth_png(path: Path) -> np.ndarray:
-    """A 7-Scenes depth PNG → (h, w) float32 metres; 0 and 65535 become NaN."""
+def read_depth_png(
+    path: Path, units_per_metre: float = 1000.0, *, invalid: tuple[int, ...] = (0, 65535)
+) -> np.ndarray:
+    """A 16-bit depth PNG → (h, w) float32 metres; the ``invalid`` values become NaN.
+
+    7-Scenes stores millimetres with 0 and 65535 invalid (the defaults); TUM RGB-D stores
+    1/5000 m with 0 invalid.
+    """
     try:
         with Image.open(path) as im:
             if im.mode not in ("I;16", "I;16B", "I"):
@@ -185,8 +191,8 @@ def read_depth_png(path: Path) -> np.ndarray:
             raw = np.asarray(im).astype(np.uint32)
     except (OSError, UnidentifiedImageError) as exc:
         raise DatasetError(f"{path}: cannot read as a PNG image ({exc})") from exc
-    depth = raw.astype(np.float32) / 1000.0
-    depth[(raw == 0) | (raw >= 65535)] = np.nan
+    depth = raw.astype(np.float32) / np.float32(units_per_metre)
+    depth[np.isin(raw, invalid)] = np.nan
     return depth
 
 

@@ -29,7 +29,6 @@ The thesis does not state byte or matrix order. This module decides:
 
 from __future__ import annotations
 
-import math
 import operator
 import os
 from collections.abc import Iterator, Sequence
@@ -38,8 +37,10 @@ from pathlib import Path
 
 import numpy as np
 
+from cinav.datasets.optical_walk import ODOMETRY_FILE, TRUE_POSES_FILE
 from cinav.errors import DatasetError, InputError
 from cinav.io.atomic_folder import atomic_folder, write_file_synced
+from cinav.io.text import read_numeric_rows
 
 __all__ = [
     "AMPLITUDE_FILE",
@@ -59,8 +60,6 @@ __all__ = [
 TOF_SHAPE: tuple[int, int] = (144, 176)
 AMPLITUDE_FILE = "amplitudes.dat"
 DISTANCE_FILE = "distancias.dat"
-ODOMETRY_FILE = "posiciones.txt"
-TRUE_POSES_FILE = "poses_true.txt"
 MAT_FILE = "secuencia.mat"
 
 # file name -> (attribute, on-disk dtype); little-endian, see the module docstring.
@@ -356,28 +355,7 @@ def _format_poses(poses: np.ndarray) -> bytes:
 
 
 def _read_pose_file(path: Path) -> np.ndarray:
-    if not path.is_file():
-        raise DatasetError(f"{path}: no such file (one 'x y θ' line per frame expected)")
-    try:
-        text = path.read_bytes().decode("utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DatasetError(f"{path}: cannot read as UTF-8 text ({exc})") from exc
-    rows: list[list[float]] = []
-    for lineno, line in enumerate(text.splitlines(), start=1):
-        s = line.strip()
-        if not s or s.startswith(("#", "%", "//")):
-            continue
-        fields = s.replace(",", " ").split()
-        if len(fields) != 3:
-            raise DatasetError(
-                f"{path}, line {lineno}: expected 3 fields 'x y θ' (mm, mm, degrees), "
-                f"got {len(fields)}"
-            )
-        try:
-            values = [float(f) for f in fields]
-        except ValueError:
-            raise DatasetError(f"{path}, line {lineno}: not numbers: {s[:80]!r}") from None
-        if not all(math.isfinite(v) for v in values):
-            raise DatasetError(f"{path}, line {lineno}: non-finite value")
-        rows.append(values)
-    return np.asarray(rows, dtype=np.float64).reshape(-1, 3)
+    rows, _ = read_numeric_rows(
+        path, 3, "expected 3 fields 'x y θ' (mm, mm, degrees) per line", comments=("#", "%", "//")
+    )
+    return rows

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, UnidentifiedImageError
 
+from cinav.datasets.sevenscenes import read_depth_png
 from cinav.errors import DatasetError
 from cinav.io.trajectory import TumTrajectory, read_tum_trajectory
 
@@ -170,13 +170,4 @@ def looks_like_tum_rgbd(path: str | os.PathLike[str]) -> bool:
 
 
 def _read_depth(path: Path) -> np.ndarray:
-    try:
-        with Image.open(path) as im:
-            if im.mode not in ("I;16", "I;16B", "I"):
-                raise DatasetError(f"{path}: expected a 16-bit depth PNG, got mode {im.mode}")
-            raw = np.asarray(im).astype(np.float32)
-    except (OSError, UnidentifiedImageError) as exc:
-        raise DatasetError(f"{path}: cannot read as a PNG image ({exc})") from exc
-    depth = raw / DEPTH_FACTOR
-    depth[raw == 0] = np.nan
-    return depth
+    return read_depth_png(path, DEPTH_FACTOR, invalid=(0,))

@@ -9,7 +9,6 @@ with ``#`` are comments. The thesis's walks (appendices D, E) store planar poses
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +17,7 @@ import numpy as np
 
 from cinav.errors import DatasetError, InputError
 from cinav.io.atomic import atomic_write_text
+from cinav.io.text import read_numeric_rows
 
 __all__ = [
     "TumTrajectory",
@@ -52,35 +52,13 @@ def read_tum_trajectory(path: str | os.PathLike[str]) -> TumTrajectory:
         names the file and line), or a quaternion has zero norm. Quaternions are normalised.
     """
     p = Path(path)
-    try:
-        text = p.read_bytes().decode("utf-8-sig")
-    except FileNotFoundError:
-        raise DatasetError(f"{p}: no such file (expected a TUM trajectory)") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DatasetError(f"{p}: cannot read as text ({exc})") from exc
-    rows = []
-    for lineno, line in enumerate(text.splitlines(), start=1):
-        s = line.strip()
-        if not s or s.startswith("#"):
-            continue
-        fields = s.replace(",", " ").split()
-        if len(fields) != 8:
-            raise DatasetError(
-                f"{p}, line {lineno}: TUM trajectory files must have 8 entries per row "
-                f"('t tx ty tz qx qy qz qw'), got {len(fields)}"
-            )
-        try:
-            values = [float(f) for f in fields]
-        except ValueError:
-            raise DatasetError(f"{p}, line {lineno}: not numbers: {s[:80]!r}") from None
-        if not all(math.isfinite(v) for v in values):
-            raise DatasetError(f"{p}, line {lineno}: non-finite value")
-        q = np.asarray(values[4:])
-        norm = float(np.linalg.norm(q))
-        if norm < 1e-9:
-            raise DatasetError(f"{p}, line {lineno}: zero quaternion")
-        rows.append(values[:4] + list(q / norm))
-    data = np.asarray(rows, dtype=np.float64).reshape(-1, 8)
+    data, lines = read_numeric_rows(
+        p, 8, "TUM trajectory files must have 8 entries per row ('t tx ty tz qx qy qz qw')"
+    )
+    norms = np.linalg.norm(data[:, 4:8], axis=1)
+    if (norms < 1e-9).any():
+        raise DatasetError(f"{p}, line {lines[int(np.argmax(norms < 1e-9))]}: zero quaternion")
+    data[:, 4:8] /= norms[:, None]
     return TumTrajectory(data[:, 0].copy(), data[:, 1:4].copy(), data[:, 4:8].copy())
 
 
