@@ -1,0 +1,226 @@
+"""The robots-and-hose physics and the random starts (thesis 4.2.1, 4.3.1; our model)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cinav.errors import ConfigError, InputError
+from cinav.hose.metrics import floor_curvature, hose_self_crossings, max_hose_strain
+from cinav.hose.physics import HoseSimulator, PhysicsParams
+from cinav.hose.state import HoseGeometry, HoseState
+from cinav.hose.task import StartLimits, TaskParams, goal_reached, random_start
+
+GEOM = HoseGeometry()
+
+
+def wavy_state(amplitude: float = 0.9) -> HoseState:
+    """Robots along -x, the hose a sine of turning angles between them (slack, no crossing)."""
+    s = np.arange(GEOM.n_nodes - 1) * GEOM.segment_length_m
+    ang = np.pi + amplitude * np.sin(2 * np.pi * s / 1.0)
+    steps = GEOM.segment_length_m * np.column_stack([np.cos(ang), np.sin(ang)])
+    hose = np.vstack([[0.0, 0.0], np.cumsum(steps, axis=0)])
+    robots = np.column_stack([hose[list(GEOM.attach_nodes)], np.zeros(3)])
+    return HoseState(t=0.0, robots=robots, hose=hose)
+
+
+def test_params_are_checked():
+    with pytest.raises(ConfigError, match="dt"):
+        PhysicsParams(dt=0.0)
+    with pytest.raises(ConfigError, match="robot_mass_kg"):
+        PhysicsParams(robot_mass_kg=-1.0)
+    with pytest.raises(ConfigError, match="projection_max_iter"):
+        PhysicsParams(projection_max_iter=0)
+    sim = HoseSimulator(wavy_state())
+    with pytest.raises(InputError, match="setpoints"):
+        sim.step(np.zeros((2, 2)))
+    with pytest.raises(InputError, match="robot index"):
+        sim.compass(3)
+
+
+def test_state_must_be_a_feasible_rig():
+    st = wavy_state()
+    far = st.copy()
+    far.robots[0, 0] += 0.05  # robot off its bearing node
+    with pytest.raises(InputError, match="bearings"):
+        HoseSimulator(far)
+    stretched = HoseState(
+        t=0.0,
+        robots=np.array([[0.0, 0, 0], [-1.5, 0, 0], [-3.0, 0, 0]]),
+        hose=np.column_stack([np.linspace(0, -3.0, GEOM.n_nodes), np.zeros(GEOM.n_nodes)]),
+    )
+    with pytest.raises(InputError, match="too far apart"):
+        HoseSimulator(stretched)
+
+
+@pytest.mark.parametrize(("dt", "duration"), [(0.002, 10.0), (0.005, 20.0), (0.01, 20.0)])
+def test_chain_keeps_its_length_over_a_long_run(dt, duration):
+    """Turns, stops and a taut hose: segment lengths stay exact, nothing blows up."""
+    sim = HoseSimulator(random_start(7), PhysicsParams(dt=dt), random_state=0)
+    every = max(1, round(0.1 / dt))
+    strains = []
+    for k in range(round(duration / (every * dt))):
+        t = k * every * dt
+        turn = 0.4 * np.sin(0.5 * t)
+        sp = np.array([[0.1, turn], [0.06 * (t % 4 < 2), 0.0], [0.03, -turn]])
+        state = sim.step(sp, every)
+        assert np.isfinite(state.hose).all() and np.isfinite(state.attachment_force).all()
+        strains.append(max_hose_strain(state.hose, GEOM))
+    assert max(strains) < 1e-4
+    assert state.t == pytest.approx(duration, abs=dt * every)
+    # the robots stay on their bearings
+    np.testing.assert_allclose(state.robots[:, :2], state.hose[list(GEOM.attach_nodes)])
+
+
+def test_step_size_hardly_changes_the_motion():
+    """The same 15 s at 2 ms and at 10 ms: robots within 2 mm, the slack hose within 5 cm.
+
+    (A slack hose dragged over a floor with stick-slip friction is sensitive to the step; its
+    shape converges about linearly in dt, the robots' positions much faster.)
+    """
+    ends = []
+    for dt in (0.002, 0.01):
+        sim = HoseSimulator(random_start(1), PhysicsParams(dt=dt), random_state=0)
+        sp = np.array([[0.08, 0.0], [0.05, 0.0], [0.03, 0.0]])
+        ends.append(sim.step(sp, round(15.0 / dt)))
+    assert np.abs(ends[0].robots[:, :2] - ends[1].robots[:, :2]).max() < 0.002
+    assert np.abs(ends[0].hose - ends[1].hose).max() < 0.05
+    assert ends[0].attachment_force[0] == pytest.approx(ends[1].attachment_force[0], abs=0.1)
+
+
+def test_leader_drags_the_slack_hose_then_stalls_on_the_taut_hose():
+    sim = HoseSimulator(wavy_state(), random_state=0)
+    go = np.array([[0.1, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    start = sim.state
+    slack = sim.step(go, 200)  # 1 s: 0.1 m of the 0.8 m of slack taken in
+    assert slack.robot_velocity[0, 0] == pytest.approx(0.1, abs=1e-6)
+    moved = np.hypot(*(slack.hose - start.hose).T)
+    assert moved[1] > 0.05 and moved[15] > 1e-3  # the hose near the leader follows it ...
+    # ... behind the held robot 1 only the bending relaxes a little against friction
+    assert moved[21:].max() < 0.005
+    # dragging the slack hose costs about the floor friction of the nodes that slide
+    friction_half = PhysicsParams().hose_friction * 9.81 * 0.15 * 1.0
+    assert 0.05 < slack.attachment_force[0] < friction_half
+    taut = sim.step(go, 1200)  # 6 s more: S_1 is straight, robot 1's wheels hold it
+    d01 = np.hypot(*(taut.robots[0, :2] - taut.robots[1, :2]))
+    assert d01 == pytest.approx(1.0, abs=0.01)
+    assert floor_curvature(taut)[0] < 0.02
+    # the force rises to the wheels' limit (2 wheels x 1.5 N) and the leader stalls
+    limit = 2 * PhysicsParams().wheel_force_max_n
+    assert taut.attachment_force[0] == pytest.approx(limit, rel=0.02)
+    assert taut.attachment_force[0] > 5 * slack.attachment_force[0]
+    assert abs(taut.robot_velocity[0, 0]) < 1e-3
+
+
+def test_a_taut_hose_drags_a_robot_whose_wheels_cannot_hold_it():
+    """Two robots pulling (2 x 3 N) win against the rear robot's brakes (3 N)."""
+    p = PhysicsParams(dt=0.01)
+    sim = HoseSimulator(random_start(3), p, random_state=0)
+    sp = np.array([[0.1, 0.0], [0.1, 0.0], [0.0, 0.0]])
+    before = sim.state
+    after = sim.step(sp, 3000)  # 30 s
+    assert after.robots[2, 0] - before.robots[2, 0] > 0.5  # dragged forward though told to stop
+    assert floor_curvature(after)[1] < 0.02  # by a taut hose
+    # it resists with its brakes (3 N) and, dragged at an angle, with its tyres' side grip
+    brakes = 2 * p.wheel_force_max_n
+    grip = p.lateral_friction * (p.robot_mass_kg + 0.3 / 41) * 9.81
+    assert brakes * 0.98 < after.attachment_force[2] < np.hypot(brakes, grip) * 1.02
+
+
+def test_differential_drive_tracks_its_setpoint_within_servo_limits():
+    p = PhysicsParams()
+    sim = HoseSimulator(wavy_state(), p, random_state=0)
+    # first step: first-order response, dt / tau of the way
+    st = sim.step(np.array([[0.1, 0.5], [0.0, 0.0], [0.0, 0.0]]))
+    alpha = p.dt / p.servo_time_constant_s
+    assert st.robot_velocity[0, 0] == pytest.approx(alpha * 0.1, rel=1e-6)
+    assert st.robot_velocity[0, 1] == pytest.approx(alpha * 0.5, rel=1e-6)
+    # after 8 time constants the setpoint is held, the hose does not turn the robot
+    st = sim.step(np.array([[0.1, 0.5], [0.0, 0.0], [0.0, 0.0]]), 79)
+    assert st.robot_velocity[0] == pytest.approx([0.1, 0.5], rel=1e-3)
+    heading = 0.5 * (0.4 - p.servo_time_constant_s * (1 - np.exp(-8.0)))
+    assert st.robots[0, 2] == pytest.approx(heading, abs=0.01)
+    # wheel speeds are clipped one by one: v = 0.15, w = 3 -> wheels 0.2 and -0.03
+    sim = HoseSimulator(wavy_state(), p, random_state=0)
+    st = sim.step(np.array([[0.15, 3.0], [0.5, 0.0], [0.0, 0.0]]), 100)
+    half = p.wheel_track_m / 2
+    assert st.robot_velocity[0, 1] == pytest.approx((0.2 - (0.15 - 3.0 * half)) / (2 * half), 1e-3)
+    assert st.robot_velocity[0, 0] == pytest.approx((0.2 + 0.15 - 3.0 * half) / 2, rel=1e-3)
+    assert st.robot_velocity[1, 0] == pytest.approx(p.wheel_speed_max, rel=1e-3)
+
+
+def test_a_hose_left_alone_comes_to_rest():
+    sim = HoseSimulator(wavy_state(), random_state=0)
+    sim.step(np.array([[0.1, 0.3], [0.05, 0.0], [0.0, 0.0]]), 400)
+    assert np.abs(sim.hose_velocity).max() > 0.01
+    stop = np.zeros((3, 2))
+    rest = sim.step(stop, 200)  # 1 s
+    hose_nodes = np.setdiff1d(np.arange(GEOM.n_nodes), GEOM.attach_nodes)
+    assert np.abs(sim.hose_velocity[hose_nodes]).max() == 0.0  # Coulomb: stuck, not creeping
+    assert np.abs(sim.hose_velocity).max() < 1e-8  # the robots' servos decay to rest
+    later = sim.step(stop, 400)
+    assert np.abs(later.hose - rest.hose).max() < 1e-9
+    assert hose_self_crossings(later.hose) == 0
+
+
+def test_same_seed_same_trajectory_and_compass():
+    runs = []
+    for seed in (5, 5, 6):
+        sim = HoseSimulator(random_start(seed), random_state=seed)
+        sim.step(np.array([[0.1, 0.2], [0.06, 0.0], [0.03, 0.0]]), 500)
+        runs.append((sim.state, [sim.compass(i) for i in range(3)]))
+    np.testing.assert_array_equal(runs[0][0].hose, runs[1][0].hose)
+    assert runs[0][1] == runs[1][1]
+    assert np.abs(runs[0][0].hose - runs[2][0].hose).max() > 0.01
+
+
+def test_compass_disturbance_is_smooth_bounded_and_noisy():
+    p = PhysicsParams()
+    sim = HoseSimulator(wavy_state(), p, random_state=3)
+    xs, ys = np.meshgrid(np.linspace(-1.2, 2.1, 67), np.linspace(-0.6, 0.6, 25))
+    bias = sim.compass_bias(np.stack([xs, ys], -1))
+    assert np.abs(bias).max() <= np.deg2rad(p.compass_bias_max_deg) + 1e-12
+    assert np.abs(bias).max() > np.deg2rad(2.0)  # a real disturbance
+    assert np.abs(np.diff(bias, axis=1)).max() < np.deg2rad(1.5)  # smooth: < 1.5 deg per 5 cm
+    reads = np.array([sim.compass(1) for _ in range(400)])
+    true = sim.state.robots[1, 2] + sim.compass_bias(sim.state.robots[1, :2])
+    assert reads.mean() == pytest.approx(true, abs=np.deg2rad(0.15))
+    assert reads.std() == pytest.approx(np.deg2rad(p.compass_noise_deg), rel=0.15)
+
+
+def test_random_start_respects_the_task_statement_over_200_seeds():
+    lim = StartLimits()
+    radius = 0.5 * np.hypot(GEOM.robot_length_m, GEOM.robot_width_m)
+    for seed in range(200):
+        st = random_start(seed)
+        r, h = st.robots, st.hose
+        assert 0.0 <= r[0, 0] <= 0.3 and -0.3 <= r[0, 1] <= 0.3
+        assert r[0, 0] > r[1, 0] > r[2, 0] >= -1.0  # leader ahead of robot 1, ahead of robot 2
+        assert h[:, 0].min() >= -1.2 and h[:, 0].max() <= 2.1 and np.abs(h[:, 1]).max() <= 0.6
+        assert max_hose_strain(h, GEOM) < 1e-9
+        np.testing.assert_allclose(r[:, :2], h[list(GEOM.attach_nodes)], atol=1e-9)
+        assert hose_self_crossings(h) == 0
+        assert np.all(floor_curvature(st) <= lim.max_curvature)
+        assert np.all(np.abs(r[:, 2]) <= lim.heading_spread)
+        # no hose under another robot (the robot's own bearing stretch excepted)
+        for i, node in enumerate(GEOM.attach_nodes):
+            far = np.abs(np.arange(GEOM.n_nodes) - node) * GEOM.segment_length_m > 0.25
+            assert np.hypot(*(h[far] - r[i, :2]).T).min() > 0.5 * GEOM.robot_width_m
+        d = np.hypot(*(r[:, None, :2] - r[None, :, :2]).transpose(2, 0, 1))
+        assert d[np.triu_indices(3, 1)].min() > 2 * radius
+    np.testing.assert_array_equal(random_start(11).hose, random_start(11).hose)
+
+
+def test_random_start_limits_and_goal():
+    st = random_start(0, max_curvature=0.4)
+    assert np.all(floor_curvature(st) <= 0.4)
+    with pytest.raises(ConfigError, match="unknown"):
+        random_start(0, leader_z=(0, 1))
+    with pytest.raises(ConfigError, match="no starting configuration"):
+        random_start(0, max_curvature=0.0, max_tries=20)
+    assert TaskParams().goal_x == 1.8
+    with pytest.raises(ConfigError, match="time_limit_s"):
+        TaskParams(time_limit_s=0.0)
+    assert not goal_reached(st)
+    st.robots[0, 0] = 1.8
+    assert goal_reached(st) and not goal_reached(st, goal_x=1.9)
