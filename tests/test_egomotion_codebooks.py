@@ -102,3 +102,68 @@ def test_batch_neural_gas_never_returns_nan_codevectors():
     _, robot = filter_points(t.amplitudes[i], t.distances[i], t.x[i], t.y[i], t.z[i])
     cb = NeuralGas(100, mode="batch", n_epochs=10, random_state=i).fit(robot[:, :2]).codebook_
     assert np.isfinite(cb).all()
+
+
+needs_numba = pytest.mark.skipif(
+    not __import__("cinav.egomotion._es_kernels", fromlist=["HAVE_NUMBA"]).HAVE_NUMBA,
+    reason="numba is an optional extra",
+)
+
+
+@pytest.fixture(scope="module")
+def big_two_planes():
+    rng = np.random.default_rng(7)
+    n = 5000
+    a = np.c_[rng.uniform(0, 1000, (n, 2)), np.zeros(n)]
+    b = np.c_[rng.uniform(0, 1000, (n, 2)), np.full(n, 600.0)]
+    return np.r_[a, b]
+
+
+@pytest.mark.parametrize("mode", ["online", "batch"])
+def test_subsampled_neural_gas_still_puts_no_node_between_planes(big_two_planes, mode):
+    ng = NeuralGas(49, mode=mode, max_samples=1000, random_state=0).fit(big_two_planes)
+    assert ng.n_samples_fit_ == 1000
+    assert _between(ng.codebook_) <= 1
+    # and the subsample costs little quantisation error on the whole cloud
+    full = NeuralGas(49, mode="batch", max_samples=None, random_state=0).fit(big_two_planes)
+    assert full.n_samples_fit_ == len(big_two_planes)
+    qe_sub = quantization_error(big_two_planes, ng.codebook_)
+    assert qe_sub < 1.1 * quantization_error(big_two_planes, full.codebook_)
+
+
+@needs_numba
+@pytest.mark.parametrize("mode", ["online", "batch"])
+def test_numba_and_numpy_neural_gas_agree(two_planes, mode):
+    kw = dict(mode=mode, n_epochs=3 if mode == "online" else 10, max_samples=800, random_state=2)
+    a = NeuralGas(30, backend="numpy", **kw).fit(two_planes).codebook_
+    b = NeuralGas(30, backend="numba", **kw).fit(two_planes).codebook_
+    np.testing.assert_allclose(b, a, rtol=0, atol=1e-9)
+
+
+def test_batch_rank_truncation_keeps_every_non_negligible_rank():
+    from cinav.egomotion import neural_gas as mod
+
+    lams = np.array([50.0, 2.0, 0.01])
+    kmax = mod._kmax(lams, 100)
+    np.testing.assert_array_equal(kmax, [100, 42, 1])
+    # the first dropped rank has a negligible weight, the last kept one does not
+    assert np.exp(-kmax[1] / lams[1]) < mod.RANK_TOL <= np.exp(-(kmax[1] - 1) / lams[1])
+
+
+def test_warm_start_from_a_previous_codebook(two_planes):
+    first = NeuralGas(20, mode="batch", max_samples=None, random_state=0).fit(two_planes)
+    # a warm start with a small λ only refines: the codebook barely moves, no random init
+    again = NeuralGas(20, mode="batch", n_epochs=3, lam=(0.5, 0.01), init=first.codebook_,
+                      max_samples=None, random_state=1).fit(two_planes)  # fmt: skip
+    assert np.abs(again.codebook_ - first.codebook_).max() < 50.0
+    qe_first = quantization_error(two_planes, first.codebook_)
+    assert quantization_error(two_planes, again.codebook_) <= 1.05 * qe_first
+    with pytest.raises(Exception, match="init"):
+        NeuralGas(20, init=np.zeros((19, 3))).fit(two_planes)
+
+
+def test_bad_max_samples_and_backend_raise(two_planes):
+    with pytest.raises(ConfigError):
+        NeuralGas(10, max_samples=5).fit(two_planes)
+    with pytest.raises(ConfigError):
+        NeuralGas(10, backend="gpu").fit(two_planes)

@@ -3,13 +3,19 @@
 import numpy as np
 import pytest
 
+from cinav.egomotion._es_kernels import HAVE_NUMBA, build_grid
 from cinav.egomotion.evolution_strategy import (
     EvolutionStrategy,
     apply_transform,
     crossover,
     es_register,
+    matching_fitness,
+    rotation_matrix,
+    transform_matrix,
 )
 from cinav.errors import ConfigError, InputError
+
+needs_numba = pytest.mark.skipif(not HAVE_NUMBA, reason="numba is an optional extra")
 
 TRUE = np.array([120.0, -40.0, np.deg2rad(3.0)])
 
@@ -32,10 +38,16 @@ def test_apply_transform_convention():
 
 
 def test_recovers_known_planar_motion(walls):
-    r = es_register(walls, apply_transform(walls, TRUE), rng=0)
-    assert np.all(np.abs(r.transform[:2] - TRUE[:2]) < 3.0)
-    assert abs(np.rad2deg(r.transform[2] - TRUE[2])) < 0.2
-    assert r.evaluations == 30 + 20 * r.generations
+    # with the fixed σ of 10 mm, 300 generations leave a few mm: about 1 seed in 20 ends
+    # 3-4 mm off, so the claim is checked over five seeds
+    errs, angles = [], []
+    for seed in range(5):
+        r = es_register(walls, apply_transform(walls, TRUE), rng=seed)
+        errs.append(np.abs(r.transform[:2] - TRUE[:2]).max())
+        angles.append(abs(np.rad2deg(r.transform[2] - TRUE[2])))
+        assert r.evaluations == 30 + 20 * r.generations
+    assert np.median(errs) < 2.0 and max(errs) < 5.0
+    assert max(angles) < 0.2
 
 
 def test_recovers_motion_in_3d_and_with_mean_fitness(walls):
@@ -109,3 +121,163 @@ def test_bad_input_raises(walls):
         es_register(walls, walls, n_offspring=7)
     with pytest.raises(InputError):
         es_register(walls, np.c_[walls, walls[:, 0]])
+    with pytest.raises(ConfigError):
+        es_register(walls, walls, backend="gpu")
+    with pytest.raises(ConfigError):
+        es_register(walls, walls, dof=4)
+    with pytest.raises(InputError):  # 6-DoF needs (n, 3) points
+        es_register(walls, walls, dof=6)
+    with pytest.raises(ConfigError):  # a planar sigma for a 6-DoF search
+        es_register(np.c_[walls, walls[:, 0]], np.c_[walls, walls[:, 0]], dof=6, sigma=(1, 1, 1))
+
+
+@pytest.fixture(scope="module")
+def corner():
+    """450 points on three planes of a room corner (mm), in a camera frame."""
+    rng = np.random.default_rng(0)
+    n = 150
+    a = np.c_[rng.uniform(0, 2000, n), rng.uniform(-1000, 1000, n), np.full(n, 3000.0)]
+    b = np.c_[np.full(n, 2000.0), rng.uniform(-1000, 1000, n), rng.uniform(1000, 3000, n)]
+    c = np.c_[rng.uniform(0, 2000, n), np.full(n, -1000.0), rng.uniform(1000, 3000, n)]
+    return np.r_[a, b, c]
+
+
+SMALL_6DOF = np.array([5.0, -3.0, 4.0, *np.deg2rad([0.3, -0.2, 0.4])])
+
+
+def test_rotation_matrix_is_scipy_extrinsic_xyz():
+    from scipy.spatial.transform import Rotation
+
+    h = np.array([1.0, 2.0, 3.0, 0.1, -0.2, 0.3])
+    want = Rotation.from_euler("xyz", h[3:]).as_matrix()
+    np.testing.assert_allclose(rotation_matrix(h), want, atol=1e-15)
+    m = transform_matrix(h)
+    np.testing.assert_allclose(m[:3, :3], want, atol=1e-15)
+    np.testing.assert_array_equal(m[:3, 3], [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(m[3], [0, 0, 0, 1])
+    p = np.array([[10.0, -20.0, 30.0], [1.0, 2.0, 3.0]])
+    np.testing.assert_allclose(apply_transform(p, h), p @ want.T + h[:3], atol=1e-12)
+
+
+def test_transform_matrix_planar_is_eq_3_2():
+    m = transform_matrix([10.0, 20.0, np.pi / 2])
+    np.testing.assert_allclose(m @ [1.0, 0.0, 7.0, 1.0], [10.0, 21.0, 7.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(m[:3, :3] @ [1.0, 0.0, 0.0], apply_transform(
+        np.array([[1.0, 0.0, 0.0]]), [0.0, 0.0, np.pi / 2])[0], atol=1e-12)  # fmt: skip
+
+
+def test_crossover_6dof_alternates_traits():
+    o1, o2 = crossover(np.arange(6.0), np.arange(10.0, 16.0))
+    np.testing.assert_array_equal(o1, [0, 11, 2, 13, 4, 15])
+    np.testing.assert_array_equal(o2, [10, 1, 12, 3, 14, 5])
+
+
+def test_bruteforce_fitness_equals_kdtree(walls):
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(4)
+    hs = TRUE + rng.normal(0, 1, (7, 3)) * [30.0, 30.0, 0.02]
+    tgt = apply_transform(walls, TRUE)
+    kd = matching_fitness(walls, cKDTree(tgt), hs)
+    bf = matching_fitness(walls, tgt, hs)
+    np.testing.assert_allclose(bf, kd, rtol=0, atol=1e-9)
+    kd_mean = matching_fitness(walls, cKDTree(tgt), hs, fitness="mean")
+    np.testing.assert_allclose(matching_fitness(walls, tgt, hs, fitness="mean"), kd_mean, atol=1e-9)
+    a = es_register(walls, tgt, rng=2, max_generations=20, backend="numpy")
+    b = es_register(walls, tgt, rng=2, max_generations=20, backend="bruteforce")
+    np.testing.assert_allclose(b.history, a.history, atol=1e-9)
+    np.testing.assert_allclose(b.transform, a.transform, atol=1e-9)
+
+
+@needs_numba
+@pytest.mark.parametrize("fitness", ["median", "mean"])
+def test_numba_and_numpy_backends_agree(walls, fitness):
+    tgt = apply_transform(walls, TRUE)
+    a = es_register(walls, tgt, rng=11, fitness=fitness, max_generations=120, backend="numpy")
+    b = es_register(walls, tgt, rng=11, fitness=fitness, max_generations=120, backend="numba")
+    assert a.generations == b.generations and a.converged == b.converged
+    np.testing.assert_allclose(b.history, a.history, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(b.parents, a.parents, rtol=0, atol=1e-9)
+    # with a dense target cloud, 3-D points and the stopping rule reached
+    rng = np.random.default_rng(3)
+    src = np.c_[walls, rng.uniform(0, 100, len(walls))]
+    cloud = np.r_[src, src + rng.normal(0, 3, src.shape), src + rng.normal(0, 3, src.shape)]
+    small = (0.3, 0.3, 2e-4)
+    kw = dict(rng=5, fitness=fitness, sigma=small, max_generations=900, target_cloud=cloud)
+    c = es_register(src, src, backend="numpy", **kw)
+    d = es_register(src, src, backend="numba", **kw)
+    assert c.converged and d.converged and c.generations == d.generations
+    np.testing.assert_allclose(d.transform, c.transform, rtol=0, atol=1e-9)
+
+
+@needs_numba
+def test_grid_nearest_neighbour_is_exact():
+    from scipy.spatial import cKDTree
+
+    from cinav.egomotion._es_kernels import nn_dist
+
+    rng = np.random.default_rng(0)
+    clouds = (
+        rng.uniform(0, 1000, (500, 3)),
+        np.c_[rng.uniform(0, 3000, 300), np.zeros(300)],
+        np.c_[rng.uniform(0, 10, 50), rng.uniform(0, 10, 50), np.full(50, 5.0)],
+    )
+    for pts in clouds:
+        # queries near the points (candidate lists) and far from them (ring search)
+        q = np.r_[pts[:200] + rng.normal(0, 5, pts[:200].shape),
+                  rng.uniform(-500, 3500, (400, pts.shape[1]))]  # fmt: skip
+        want, _ = cKDTree(pts).query(q)
+        q3 = np.c_[q, np.zeros((len(q), 3 - q.shape[1]))]
+        for lists in (True, False):
+            g = build_grid(pts, lists=lists)
+            assert (len(g.cbeg) > 0) == lists
+            got = [np.sqrt(nn_dist(*p, *g.args, 0)[0]) for p in q3]
+            np.testing.assert_allclose(got, want, rtol=1e-12)
+
+
+def test_6dof_recovers_small_hand_held_motion(corner):
+    sig = (2.0, 2.0, 2.0, *np.deg2rad([0.05, 0.05, 0.05]))
+    r = es_register(corner, apply_transform(corner, SMALL_6DOF), rng=0, dof=6, sigma=sig)
+    assert r.transform.shape == (6,) and r.parents.shape == (10, 6)
+    assert np.all(np.abs(r.transform[:3] - SMALL_6DOF[:3]) < 3.0)
+    assert np.all(np.rad2deg(np.abs(r.transform[3:] - SMALL_6DOF[3:])) < 0.1)
+    assert r.evaluations == 30 + 20 * r.generations
+
+
+@needs_numba
+def test_6dof_backends_agree(corner):
+    tgt = apply_transform(corner, SMALL_6DOF)
+    a = es_register(corner, tgt, rng=1, dof=6, max_generations=60, backend="numpy")
+    b = es_register(corner, tgt, rng=1, dof=6, max_generations=60, backend="numba")
+    np.testing.assert_allclose(b.history, a.history, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(b.transform, a.transform, rtol=0, atol=1e-9)
+
+
+def test_6dof_stopping_rule_uses_every_angle(corner):
+    tiny = (0.2, 0.2, 0.2, 1e-4, 1e-4, 1e-4)
+    r = es_register(corner, corner, rng=0, dof=6, sigma=tiny, max_generations=3000)
+    assert r.converged
+    t = r.parents[:, :3]
+    assert np.max(np.linalg.norm(t[:, None] - t[None], axis=-1)) < 1.0
+    assert np.all(np.ptp(r.parents[:, 3:], axis=0) <= 1e-3)
+
+
+@needs_numba
+@pytest.mark.parametrize("dim", [2, 3])
+def test_numba_fitness_equals_kdtree_fitness_near_and_far(walls, dim):
+    from scipy.spatial import cKDTree
+
+    from cinav.egomotion._es_kernels import fitness_batch
+
+    rng = np.random.default_rng(9)
+    src = walls if dim == 2 else np.c_[walls, rng.uniform(0, 300, len(walls))]
+    tgt = apply_transform(src, TRUE)
+    # candidates from the truth to a metre and 20° away: list and ring-search paths
+    hs = TRUE + rng.normal(0, 1, (60, 3)) * np.r_[np.geomspace(1, 1000, 60)[:, None]] * [
+        1.0, 1.0, 3.5e-4]  # fmt: skip
+    g = build_grid(tgt)
+    src3 = np.c_[src, np.zeros((len(src), 3 - dim))]
+    for med, name in ((True, "median"), (False, "mean")):
+        got = fitness_batch(src3, dim, hs, 3, med, *g.args)
+        want = matching_fitness(src, cKDTree(tgt), hs, fitness=name)
+        np.testing.assert_allclose(got, want, rtol=1e-12)

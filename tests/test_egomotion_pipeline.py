@@ -39,3 +39,39 @@ def test_degenerate_frames_do_not_break_the_run(walk):
     assert np.isfinite(r.poses).all()
     with pytest.raises(ConfigError, match="method"):
         EgomotionConfig(method="slam")
+
+
+def test_point_to_plane_with_odometry_beats_odometry(walk):
+    from cinav.datasets.depth_sequence import planar_to_matrices
+
+    truth, frames = walk
+    odo = planar_to_matrices(truth.odometry)
+    r = run_egomotion(frames, EgomotionConfig(method="p2pl", prior="odometry"), odometry=odo)
+    assert r.prior == "odometry" and r.dof == "planar"
+    err = np.linalg.norm(r.poses[:, :2] - truth.true_poses[:, :2], axis=1)
+    odo_err = np.linalg.norm(truth.odometry[:, :2] - truth.true_poses[:, :2], axis=1)
+    assert err.max() < 30.0  # mm, over ~0.8 m
+    assert err.mean() <= odo_err.mean() + 5.0
+    assert np.isfinite(r.observability[1:]).all()
+    assert np.allclose(r.matrices[:, :2, 3] * 1000, r.poses[:, :2])
+
+
+def test_odometry_prior_needs_odometry(walk):
+    _, frames = walk
+    with pytest.raises(ConfigError, match="odometry"):
+        run_egomotion(frames[:2], EgomotionConfig(method="p2pl", prior="odometry"))
+    with pytest.raises(ConfigError, match="prior"):
+        EgomotionConfig(prior="kalman")
+
+
+def test_a_wall_only_frame_is_flagged_and_the_prior_is_used():
+    rng = np.random.default_rng(0)
+    k = 3000
+    wall = np.column_stack(
+        [rng.uniform(500, 4000, k), np.full(k, 1200.0), rng.uniform(50, 2000, k)]
+    )
+    clouds = [wall, wall - [100.0, 0.0, 0.0], wall - [200.0, 0.0, 0.0]]
+    r = run_egomotion(clouds, EgomotionConfig(method="p2pl", prior="constant-velocity"))
+    assert r.degenerate[1:].all()  # forward motion along a bare wall is unobservable
+    assert (r.observability[1:] < 1e-3).all()
+    assert np.isfinite(r.poses).all()

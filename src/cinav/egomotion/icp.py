@@ -65,6 +65,8 @@ class RegistrationResult:
         by the method's rejection rule; for Chow, the median fitness).
     converged : whether the stopping tolerance was met before the iteration limit.
     inlier_fraction : share of source points used in the last step (1.0 without rejection).
+    observability : smallest over largest eigenvalue of the translational block of the
+        information matrix (point-to-plane only): near 0 when a direction is unconstrained.
     """
 
     transform: np.ndarray
@@ -72,6 +74,7 @@ class RegistrationResult:
     mean_error: float
     converged: bool
     inlier_fraction: float = 1.0
+    observability: float = float("nan")
 
     def apply(self, points) -> np.ndarray:
         """Transform ``points`` (n, d) with :attr:`transform`."""

@@ -1,47 +1,116 @@
-"""The egomotion pipeline of Algorithm 3.1: frames → filtered clouds → codebooks → steps → path.
+"""The egomotion pipeline of Algorithm 3.1: frames → filtered clouds → registrations → path.
 
-Per frame: reliability and floor filtering (:mod:`cinav.tof.reliability`, eq. 3.1), a Neural
-Gas codebook of the robot-frame cloud (appendix B.2), and the planar registration of the
-previous codebook onto the current one by the Evolution Strategy (3.2.3) or one of the
-thesis's peers (Besl–McKay, Zinsser, Jost ICP; Chow's GA). Composition (3.2.4):
-``P_t = P_{t−1} · T_t⁻¹``, where ``T_t`` maps frame ``t−1``'s points into frame ``t``.
+Per frame (thesis methods): reliability and floor filtering (:mod:`cinav.tof.reliability`,
+eq. 3.1; done by :mod:`cinav.datasets.depth_sequence` for datasets), a Neural Gas codebook of
+the cloud (appendix B.2), and the registration of the previous codebook onto the current one by
+the Evolution Strategy (3.2.3) or one of the thesis's peers (Besl–McKay, Zinsser, Jost ICP;
+Chow's GA). Composition (3.2.4): ``P_t = P_{t−1} · T_t⁻¹``, where ``T_t`` maps frame ``t−1``'s
+points into frame ``t``.
 
-A frame whose filtered cloud is too small to register is flagged degenerate and its step is
-the identity: the run never returns NaN and goes on.
+cinav's methods (not in the thesis; the thesis-faithful ES keeps its own row everywhere):
+
+* ``"p2pl"``: robust point-to-plane ICP (:mod:`cinav.egomotion.point_to_plane`) of the
+  current frame's voxelised cloud against a *keyframe* (a new keyframe when the motion since
+  the last exceeds ``keyframe_mm`` or ``keyframe_deg``: frame-to-keyframe registration does
+  not add up a random walk of frame-to-frame errors while the robot is slow), started from a
+  motion prior;
+* ``"es-p2pl"``: the thesis's ES on the codebooks, started from the prior, gives the starting
+  guess of the same refinement (the ES as a global, derivative-free search).
+
+Motion prior (``prior``): ``"none"`` (the null motion, the thesis's ES initialisation),
+``"constant-velocity"`` (the previous step), or ``"odometry"`` (the dataset's odometry step:
+fusing with odometry is one of the project's additions to the thesis). ``"auto"`` picks
+``"none"`` for the thesis's methods and, for cinav's, odometry when the data have it, else
+constant velocity.
+
+Degenerate frames: a frame whose cloud has fewer than ``min_points`` points, a refinement with
+fewer than ``min_inlier_fraction`` of its points matched, or an *observability* (the smallest
+over the largest eigenvalue of the translational block of the point-to-plane information
+matrix; 0 when a single flat wall leaves a direction unconstrained) below
+``min_observability`` is flagged; its step is the prior (the null motion for ``prior="none"``).
+The run never returns NaN and goes on.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
 from cinav.errors import ConfigError
 from cinav.tof.mount import Mount
-from cinav.tof.reliability import filter_points
 
-__all__ = ["METHODS", "EgomotionConfig", "EgomotionResult", "register_step", "run_egomotion"]
+__all__ = [
+    "CINAV_METHODS",
+    "HANDHELD_DEFAULTS",
+    "METHODS",
+    "PRIORS",
+    "THESIS_METHODS",
+    "EgomotionConfig",
+    "EgomotionResult",
+    "default_config",
+    "register_step",
+    "run_egomotion",
+]
 
-METHODS = ("es", "es-mean", "besl", "zinsser", "jost", "chow")
+THESIS_METHODS = ("es", "es-mean", "besl", "zinsser", "jost", "chow")
+CINAV_METHODS = ("p2pl", "es-p2pl")
+METHODS = THESIS_METHODS + CINAV_METHODS
+PRIORS = ("auto", "none", "constant-velocity", "odometry")
+_DOFS = ("auto", "planar", "6dof")
 
 
 @dataclass(frozen=True)
 class EgomotionConfig:
     """Parameters of :func:`run_egomotion`; defaults are the thesis's where it gives them.
 
-    ``method``: registration (``METHODS``); ``codebook``: Neural Gas codevectors (100–400 in
-    the thesis); ``ng_mode``: ``"batch"`` (fast) or ``"online"`` (B.2's rule);
-    ``min_points``: a frame with fewer filtered points is degenerate; ``seed``: seeds the
-    codebooks and the ES.
+    Distances in mm (the thesis's unit). ``method``: registration (``METHODS``);
+    ``codebook``: Neural Gas codevectors (100–400 in the thesis); ``ng_mode``: ``"batch"``
+    (fast) or ``"online"`` (B.2's rule); ``ng_warm_start``: each frame's Neural Gas starts
+    from the previous frame's codebook and anneals λ from 1 to 0.01 over 3 epochs (the thesis
+    does not say how it initialises; a warm start is 5× faster for the same quantisation
+    error, ``benchmarks/es_speed.py``); ``es_backend``: the ES's nearest-neighbour search
+    (``"auto"``, ``"numba"``, ``"numpy"`` kd-tree, ``"bruteforce"``: table 3.2's "without
+    kd-tree"); ``dof``: ``"planar"`` (Δx, Δy, Δθ), ``"6dof"``, or
+    ``"auto"`` (planar for robot-frame data); ``prior``: see the module docstring;
+    ``voxel_mm``/``normals_k``: keyframe voxels and normals; ``source_voxel_mm``,
+    ``source_points``: the registered frame's voxels and their random subsample;
+    ``icp_iterations``, ``max_distance_mm``, ``min_distance_mm``, ``kernel_mm``: the
+    refinement; ``fuse_odometry``: with ``prior="odometry"``, the refinement is a MAP
+    estimate with the odometry step as a Gaussian prior of σ = ``odometry_sigma_mm`` + 1 % of
+    the step and ``odometry_sigma_deg`` + ``odometry_turn_fraction`` of the turn (the simulated
+    Pioneer's odometry errs mostly at turns, :class:`cinav.simulate.tof_walk.ToFOdometryModel`);
+    ``seed``: seeds the codebooks, the ES and the subsampling.
     """
 
     method: str = "es"
     codebook: int = 100
     ng_mode: str = "batch"
     ng_epochs: int = 10
+    ng_warm_start: bool = True
+    es_backend: str = "auto"
+    dof: str = "auto"
+    prior: str = "auto"
     min_points: int = 50
+    voxel_mm: float = 40.0
+    normals_k: int = 20
+    source_voxel_mm: float = 40.0
+    source_points: int = 1500
+    keyframe_mm: float = 100.0
+    keyframe_deg: float = 10.0
+    icp_iterations: int = 15
+    icp_tolerance_mm: float = 0.01
+    max_distance_mm: float = 150.0
+    min_distance_mm: float = 25.0
+    kernel_mm: float = 10.0
+    min_inlier_fraction: float = 0.25
+    min_observability: float = 1e-3
+    fuse_odometry: bool = True
+    odometry_sigma_mm: float = 1.0
+    odometry_sigma_deg: float = 0.1
+    odometry_turn_fraction: float = 0.02
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -49,18 +118,77 @@ class EgomotionConfig:
             raise ConfigError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
         if self.codebook < 2:
             raise ConfigError(f"codebook must be ≥ 2 codevectors, got {self.codebook}")
+        if self.prior not in PRIORS:
+            raise ConfigError(f"prior must be one of {', '.join(PRIORS)}, got {self.prior!r}")
+        if self.dof not in _DOFS:
+            raise ConfigError(f"dof must be one of {', '.join(_DOFS)}, got {self.dof!r}")
+        for name in (
+            "voxel_mm",
+            "source_voxel_mm",
+            "max_distance_mm",
+            "min_distance_mm",
+            "kernel_mm",
+            "keyframe_mm",
+            "keyframe_deg",
+        ):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"{name} must be positive, got {getattr(self, name)}")
+        if self.source_points < 10 or self.icp_iterations < 1 or self.normals_k < 3:
+            raise ConfigError("source_points ≥ 10, icp_iterations ≥ 1 and normals_k ≥ 3 expected")
+
+
+HANDHELD_DEFAULTS: dict[str, float | int] = {
+    "voxel_mm": 35.0,
+    "source_voxel_mm": 50.0,
+    "source_points": 1000,
+    "normals_k": 12,
+    "max_distance_mm": 100.0,
+    "min_distance_mm": 20.0,
+    "icp_iterations": 10,
+    "icp_tolerance_mm": 0.3,
+}
+"""Refinement settings for hand-held depth cameras (Kinect-like noise, free 6-DoF motion):
+chosen on the 7-Scenes SR-3000-grid benchmark (``benchmarks/egomotion.py``); the dataclass
+defaults are for the SR-3000 on a robot (σ 20–60 mm at 3–7 m, table C.1)."""
+
+
+def default_config(planar: bool, **overrides) -> EgomotionConfig:
+    """The configuration for robot (``planar``) or hand-held data, with ``overrides``."""
+    base = {} if planar else dict(HANDHELD_DEFAULTS)
+    return EgomotionConfig(**(base | overrides))
 
 
 @dataclass
 class EgomotionResult:
-    """The estimated robot path: x mm, y mm, θ deg per frame (start pose = origin)."""
+    """The estimated path.
 
+    Attributes
+    ----------
+    matrices : ndarray (n, 4, 4)
+        Pose of each frame in the first frame's coordinates (translation in metres).
+    poses : ndarray (n, 3)
+        Planar x mm, y mm, θ deg (accumulated) of the same poses (the thesis's table format).
+    steps : ndarray (n − 1, 4, 4)
+        Relative motion ``P_{t−1}⁻¹ P_t`` of each frame (metres).
+    degenerate : ndarray (n,) of bool
+    observability : ndarray (n,)
+        The degeneracy measure of each registration (1 for the first frame; NaN where the
+        method does not measure it).
+    n_points : ndarray (n,)
+    seconds : float
+        Wall time of the whole run (reading the frames included).
+    """
+
+    matrices: np.ndarray
     poses: np.ndarray
-    steps: np.ndarray  # (n−1, 3) Δx mm, Δy mm, Δθ deg of each registration T_t
-    degenerate: np.ndarray  # (n,) bool
-    n_points: np.ndarray  # (n,) filtered points per frame
+    steps: np.ndarray
+    degenerate: np.ndarray
+    observability: np.ndarray
+    n_points: np.ndarray
     seconds: float
     config: EgomotionConfig = field(default_factory=EgomotionConfig)
+    prior: str = "none"
+    dof: str = "planar"
 
     @property
     def frames_per_second(self) -> float:
@@ -69,98 +197,335 @@ class EgomotionResult:
     def as_dict(self) -> dict:
         return {
             "poses": self.poses.tolist(),
-            "steps": self.steps.tolist(),
             "degenerate": self.degenerate.tolist(),
+            "observability": [None if not np.isfinite(v) else float(v) for v in self.observability],
             "n_points": self.n_points.tolist(),
             "seconds": self.seconds,
             "frames_per_second": self.frames_per_second,
+            "prior": self.prior,
+            "dof": self.dof,
             "config": asdict(self.config),
         }
 
 
-def _matrix(dx: float, dy: float, dth_rad: float) -> np.ndarray:
-    c, s = np.cos(dth_rad), np.sin(dth_rad)
-    return np.array([[c, -s, dx], [s, c, dy], [0.0, 0.0, 1.0]])
+def _planar_matrix(dx: float, dy: float, dth: float) -> np.ndarray:
+    c, s = np.cos(dth), np.sin(dth)
+    M = np.eye(4)
+    M[:2, :2] = [[c, -s], [s, c]]
+    M[:2, 3] = dx, dy
+    return M
+
+
+def _to_planar(M: np.ndarray) -> np.ndarray:
+    """Project a 4×4 motion onto the floor plane (keep yaw and x, y)."""
+    return _planar_matrix(M[0, 3], M[1, 3], float(np.arctan2(M[1, 0], M[0, 0])))
+
+
+def _angle(M: np.ndarray) -> float:
+    return float(np.arccos(np.clip((np.trace(M[:3, :3]) - 1) / 2, -1.0, 1.0)))
 
 
 def register_step(
-    source: np.ndarray, target: np.ndarray, method: str, rng: np.random.Generator
-) -> tuple[float, float, float]:
-    """Planar transform (Δx, Δy, Δθ rad) taking ``source`` points onto ``target`` points."""
+    source: np.ndarray,
+    target: np.ndarray,
+    method: str,
+    rng: np.random.Generator,
+    *,
+    planar: bool = True,
+    initial: np.ndarray | None = None,
+    es_backend: str = "auto",
+) -> np.ndarray:
+    """The 4×4 transform (point units) taking ``source`` points onto ``target`` points.
+
+    ``method`` is one of :data:`THESIS_METHODS`; ``initial`` (4×4) seeds the ES population
+    (the null motion when None) and the ICPs' first guess.
+    """
+    init = np.eye(4) if initial is None else np.asarray(initial, dtype=np.float64)
     if method in ("es", "es-mean"):
         from cinav.egomotion.evolution_strategy import es_register
 
         fit = "median" if method == "es" else "mean"
-        res = es_register(source, target, rng=rng, fitness=fit)
-        return tuple(float(v) for v in res.transform)  # type: ignore[return-value]
+        if planar:
+            h0 = (init[0, 3], init[1, 3], float(np.arctan2(init[1, 0], init[0, 0])))
+            res = es_register(source, target, rng=rng, fitness=fit, initial=h0, backend=es_backend)
+            return _planar_matrix(*(float(v) for v in res.transform[:3]))
+        from scipy.spatial.transform import Rotation
+
+        from cinav.egomotion.evolution_strategy import transform_matrix
+
+        h0 = np.concatenate([init[:3, 3], Rotation.from_matrix(init[:3, :3]).as_euler("xyz")])
+        res = es_register(
+            source, target, rng=rng, fitness=fit, initial=h0, dof=6, backend=es_backend
+        )
+        return transform_matrix(res.transform)
     from cinav.egomotion import genetic, icp
 
+    d = source.shape[1]
     if method == "chow":
         res = genetic.chow_dynamic_ga(
-            source, target, planar=True, random_state=int(rng.integers(2**31))
+            source, target, planar=planar, random_state=int(rng.integers(2**31))
         )
     else:
         fn = {"besl": icp.besl_mckay_icp, "zinsser": icp.zinsser_icp, "jost": icp.jost_icp}
-        res = fn[method](source, target, planar=True)
+        ini = init[np.ix_([0, 1, 3], [0, 1, 3])] if d == 2 else init
+        res = fn[method](source, target, planar=planar, initial=ini)
     T = np.asarray(res.transform)
-    if T.shape == (4, 4):
-        T = T[np.ix_([0, 1, 3], [0, 1, 3])]
-    return float(T[0, 2]), float(T[1, 2]), float(np.arctan2(T[1, 0], T[0, 0]))
+    if T.shape == (3, 3):
+        return _planar_matrix(T[0, 2], T[1, 2], float(np.arctan2(T[1, 0], T[0, 0])))
+    return T
+
+
+def _odometry_information(M: np.ndarray, cfg: EgomotionConfig, planar: bool) -> np.ndarray:
+    """Λ = Σ⁻¹ of the odometry step's error: (Δx, Δy, Δθ) or (rotation vector, t)."""
+    st = cfg.odometry_sigma_mm + 0.01 * float(np.linalg.norm(M[:3, 3]))
+    sr = np.radians(cfg.odometry_sigma_deg) + cfg.odometry_turn_fraction * _angle(M)
+    if planar:
+        return np.diag([1 / st**2, 1 / st**2, 1 / sr**2])
+    return np.diag([1 / sr**2] * 3 + [1 / st**2] * 3)
+
+
+@dataclass
+class _Keyframe:
+    pose: np.ndarray  # (4, 4) mm
+    points: np.ndarray
+    normals: np.ndarray
+    tree: object
+
+
+def _as_cloud(frame, mount: Mount | None) -> np.ndarray:
+    if isinstance(frame, tuple | list) and len(frame) == 5:
+        from cinav.tof.reliability import filter_points
+
+        return filter_points(*frame, mount=mount)[1]
+    return np.asarray(frame, dtype=np.float64)
 
 
 def run_egomotion(
-    frames: Iterable[tuple[np.ndarray, ...]],
+    frames: Iterable,
     config: EgomotionConfig | None = None,
     *,
     mount: Mount | None = None,
+    odometry: np.ndarray | None = None,
+    planar: bool | None = None,
+    progress=None,
 ) -> EgomotionResult:
-    """Estimate the robot's planar path from ToF frames (Algorithm 3.1).
+    """Estimate the path from depth frames (Algorithm 3.1, and cinav's methods).
 
     Parameters
     ----------
-    frames : iterable of (amplitude, distance, x, y, z)
-        Per frame the five (144, 176) arrays of the appendix-E walk (raw orientation).
-    config : EgomotionConfig, optional
+    frames : iterable, or a :class:`cinav.datasets.depth_sequence.DepthSequence`
+        Per frame either the five (144, 176) arrays (amplitude, distance, x, y, z) of an
+        appendix-E walk (filtered here with the thesis's rules and ``mount``), or an (n, 3)
+        cloud in mm (robot frame, z up, for planar motion; camera frame for 6-DoF).
+    config : EgomotionConfig
     mount : Mount, optional
-        The camera mount (default: the simulator's).
+        The camera mount for raw ToF frames (default: the simulator's).
+    odometry : (n, 4, 4) ndarray, optional
+        Odometry poses (translation in metres) for ``prior="odometry"``; taken from the
+        sequence when it has them.
+    planar : bool, optional
+        Planar robot motion; default: the sequence's ``planar``, else True.
+    progress : callable, optional
+        Called with the frame index after each frame.
     """
+    from scipy.spatial import cKDTree
+
     from cinav.egomotion.neural_gas import NeuralGas
+    from cinav.egomotion.point_to_plane import (
+        PointToPlaneConfig,
+        estimate_normals,
+        point_to_plane_icp,
+        voxel_downsample,
+    )
 
     cfg = config or EgomotionConfig()
+    if odometry is None:
+        odometry = getattr(frames, "odometry", None)
+    if planar is None:
+        planar = bool(getattr(frames, "planar", True))
+    if cfg.dof != "auto":
+        planar = cfg.dof == "planar"
+    if isinstance(frames, Sequence) or hasattr(frames, "clouds"):
+        frames = getattr(frames, "clouds", frames)
+    prior = cfg.prior
+    if prior == "auto":
+        if cfg.method in THESIS_METHODS:
+            prior = "none"
+        else:
+            prior = "odometry" if odometry is not None else "constant-velocity"
+    if prior == "odometry" and odometry is None:
+        raise ConfigError("prior='odometry' needs odometry poses; these data have none")
+    odo = None if odometry is None else np.asarray(odometry, dtype=np.float64).copy()
+    if odo is not None:
+        odo[:, :3, 3] *= 1000.0  # metres → mm, the clouds' unit
+    refine = cfg.method in CINAV_METHODS
+    p2pl_cfg = PointToPlaneConfig(
+        max_distance=cfg.max_distance_mm,
+        min_distance=cfg.min_distance_mm,
+        schedule_iterations=max(cfg.icp_iterations // 2, 1),
+        max_iterations=cfg.icp_iterations,
+        kernel_scale=cfg.kernel_mm,
+        tolerance=cfg.icp_tolerance_mm,
+        correlation=1.0,
+    )
     rng = np.random.default_rng(cfg.seed)
     t0 = time.perf_counter()
-    pose = np.eye(3)
-    poses, steps, degenerate, counts = [np.zeros(3)], [], [], []
-    previous: np.ndarray | None = None
-    for i, frame in enumerate(frames):
-        _, robot = filter_points(*frame, mount=mount)
-        counts.append(len(robot))
-        ok = len(robot) >= max(cfg.min_points, cfg.codebook)
-        code = None
-        if ok:
-            ng = NeuralGas(cfg.codebook, mode=cfg.ng_mode, n_epochs=cfg.ng_epochs,
-                           random_state=cfg.seed + i)  # fmt: skip
-            code = ng.fit(robot[:, :2]).codebook_
-        degenerate.append(not ok)
-        if i == 0:
-            previous = code
-            continue
-        if code is None or previous is None:
-            step = (0.0, 0.0, 0.0)
+    W = [np.eye(4)]
+    steps: list[np.ndarray] = []
+    degenerate: list[bool] = []
+    observ: list[float] = [1.0]
+    counts: list[int] = []
+    previous_code: np.ndarray | None = None
+    key: _Keyframe | None = None
+    last_step = np.eye(4)
+
+    def prior_step(i: int) -> np.ndarray:
+        if prior == "odometry":
+            M = np.linalg.inv(odo[i - 1]) @ odo[i]
+        elif prior == "constant-velocity":
+            M = last_step
         else:
-            step = register_step(previous, code, cfg.method, rng)
-        steps.append([step[0], step[1], np.degrees(step[2])])
-        pose = pose @ np.linalg.inv(_matrix(*step))
-        poses.append([pose[0, 2], pose[1, 2], np.degrees(np.arctan2(pose[1, 0], pose[0, 0]))])
-        previous = code if code is not None else previous
-    P = np.asarray(poses)
-    if len(P) > 1:  # θ accumulated, as the thesis's odometry
-        P[:, 2] = np.degrees(np.unwrap(np.radians(P[:, 2])))
+            M = np.eye(4)
+        return _to_planar(M) if planar else M
+
+    def make_keyframe(cloud: np.ndarray, pose: np.ndarray) -> _Keyframe | None:
+        v = voxel_downsample(cloud, cfg.voxel_mm)
+        if len(v) < max(cfg.normals_k, 10):
+            return None
+        tree = cKDTree(v)
+        n, _ = estimate_normals(v, cfg.normals_k, tree=tree)
+        return _Keyframe(pose, v, n, tree)
+
+    for i, frame in enumerate(frames):
+        cloud = _as_cloud(frame, mount)
+        counts.append(len(cloud))
+        ok = len(cloud) >= max(cfg.min_points, cfg.codebook if not refine else 0)
+        code = None
+        if (
+            ok
+            and len(cloud) >= cfg.codebook
+            and (cfg.method in THESIS_METHODS or cfg.method == "es-p2pl")
+        ):
+            pts = cloud[:, :2] if planar else cloud
+            if cfg.ng_warm_start and previous_code is not None:
+                ng = NeuralGas(
+                    cfg.codebook,
+                    mode=cfg.ng_mode,
+                    n_epochs=3,
+                    lam=(1.0, 0.01),
+                    init=previous_code,
+                    random_state=cfg.seed + i,
+                )
+            else:
+                ng = NeuralGas(
+                    cfg.codebook,
+                    mode=cfg.ng_mode,
+                    n_epochs=cfg.ng_epochs,
+                    random_state=cfg.seed + i,
+                )
+            code = ng.fit(pts).codebook_
+        if i == 0:
+            degenerate.append(not ok)
+            previous_code = code
+            if refine and ok:
+                key = make_keyframe(cloud, np.eye(4))
+            if progress:
+                progress(i)
+            continue
+        M_prior = prior_step(i)
+        bad = not ok
+        flagged = False
+        obs = float("nan")
+        M = M_prior
+        if ok and code is not None and previous_code is not None:
+            # thesis registration: previous codebook onto the current one, T_t, M = T_t⁻¹
+            T = register_step(
+                previous_code,
+                code,
+                "es" if cfg.method == "es-p2pl" else cfg.method,
+                rng,
+                planar=planar,
+                initial=np.linalg.inv(M_prior),
+                es_backend=cfg.es_backend,
+            )
+            M = np.linalg.inv(T)
+        elif cfg.method in THESIS_METHODS or cfg.method == "es-p2pl":
+            bad = True
+        if refine and ok:
+            pred = W[-1] @ (M if not bad else M_prior)
+            if key is None:
+                key = make_keyframe(cloud, pred)
+                bad = True
+                M = M_prior
+            else:
+                src = voxel_downsample(cloud, cfg.source_voxel_mm)
+                if len(src) > cfg.source_points:
+                    src = src[rng.choice(len(src), cfg.source_points, replace=False)]
+                init = np.linalg.inv(key.pose) @ pred
+                prior_kw = {}
+                if prior == "odometry" and cfg.fuse_odometry:
+                    expected = np.linalg.inv(key.pose) @ W[-1] @ M_prior
+                    prior_kw = {
+                        "prior": expected,
+                        "prior_information": _odometry_information(M_prior, cfg, planar),
+                    }
+                res = point_to_plane_icp(
+                    src,
+                    key.points,
+                    key.normals,
+                    initial=init,
+                    planar=planar,
+                    config=p2pl_cfg,
+                    tree=key.tree,
+                    **prior_kw,
+                )
+                obs = res.observability
+                # A degenerate registration is flagged; without a fused prior its step falls
+                # back to the prior, with one the MAP step is defined in every direction.
+                unobservable = not np.isfinite(obs) or obs < cfg.min_observability
+                flagged = (
+                    len(src) < cfg.min_points
+                    or res.inlier_fraction < cfg.min_inlier_fraction
+                    or unobservable
+                )
+                bad = flagged and not (prior_kw and len(src) >= cfg.min_points)
+                pose = key.pose @ res.transform
+                M = M_prior if bad else np.linalg.inv(W[-1]) @ pose
+        if bad:
+            M = M_prior
+        bad = bad or flagged
+        if planar:
+            M = _to_planar(M)
+        W.append(W[-1] @ M)
+        steps.append(M)
+        degenerate.append(bad)
+        observ.append(obs)
+        last_step = M
+        if refine and ok and key is not None:
+            rel = np.linalg.inv(key.pose) @ W[-1]
+            if np.linalg.norm(rel[:3, 3]) > cfg.keyframe_mm or _angle(rel) > np.radians(
+                cfg.keyframe_deg
+            ):
+                key = make_keyframe(cloud, W[-1]) or key
+        previous_code = code if code is not None else previous_code
+        if progress:
+            progress(i)
+    mats = np.asarray(W)
+    theta = np.unwrap(np.arctan2(mats[:, 1, 0], mats[:, 0, 0]))  # θ accumulated, as odometry
+    poses = np.column_stack([mats[:, 0, 3], mats[:, 1, 3], np.degrees(theta)])
+    mats_m = mats.copy()
+    mats_m[:, :3, 3] /= 1000.0
+    st = np.asarray(steps).reshape(-1, 4, 4).copy()
+    st[:, :3, 3] /= 1000.0
     return EgomotionResult(
-        poses=P,
-        steps=np.asarray(steps).reshape(-1, 3),
+        matrices=mats_m,
+        poses=poses,
+        steps=st,
         degenerate=np.asarray(degenerate, dtype=bool),
+        observability=np.asarray(observ, dtype=float),
         n_points=np.asarray(counts),
         seconds=time.perf_counter() - t0,
         config=cfg,
+        prior=prior,
+        dof="planar" if planar else "6dof",
     )

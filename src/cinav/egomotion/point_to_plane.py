@@ -120,6 +120,8 @@ class PointToPlaneConfig:
     max_iterations: int = 30
     kernel: str = "geman-mcclure"
     kernel_scale: float = 10.0
+    adaptive_scale: bool = True
+    correlation: float = 10.0
     tolerance: float = 0.01
 
     def __post_init__(self) -> None:
@@ -153,6 +155,33 @@ def _weights(r: np.ndarray, kernel: str, s: float) -> np.ndarray:
     return np.ones_like(r)
 
 
+def _prior_residual(T: np.ndarray, P: np.ndarray, planar: bool):
+    """Parameter difference of ``T`` from the prior ``P`` and its Jacobian w.r.t. the
+    left-multiplied increment ``x`` (``T ← D(x) · T``)."""
+    t = T[:3, 3]
+    if planar:
+        e = np.array(
+            [
+                t[0] - P[0, 3],
+                t[1] - P[1, 3],
+                _wrap(np.arctan2(T[1, 0], T[0, 0]) - np.arctan2(P[1, 0], P[0, 0])),
+            ]
+        )
+        Jp = np.array([[1.0, 0.0, -t[1]], [0.0, 1.0, t[0]], [0.0, 0.0, 1.0]])
+        return e, Jp
+    from scipy.spatial.transform import Rotation
+
+    rv = Rotation.from_matrix(T[:3, :3] @ P[:3, :3].T).as_rotvec()
+    e = np.concatenate([rv, t - P[:3, 3]])
+    K = np.array([[0, -t[2], t[1]], [t[2], 0, -t[0]], [-t[1], t[0], 0]])
+    Jp = np.block([[np.eye(3), np.zeros((3, 3))], [-K, np.eye(3)]])
+    return e, Jp
+
+
+def _wrap(a: float) -> float:
+    return float((a + np.pi) % (2 * np.pi) - np.pi)
+
+
 def point_to_plane_icp(
     source: np.ndarray,
     target: np.ndarray,
@@ -162,6 +191,9 @@ def point_to_plane_icp(
     planar: bool = False,
     config: PointToPlaneConfig | None = None,
     tree: cKDTree | None = None,
+    sigma=None,
+    prior: np.ndarray | None = None,
+    prior_information: np.ndarray | None = None,
 ) -> RegistrationResult:
     """Robust point-to-plane ICP of ``source`` onto ``target`` (both (n, 3)).
 
@@ -209,6 +241,7 @@ def point_to_plane_icp(
     gate = cfg.max_distance
     converged = False
     err, frac, it = float("inf"), 0.0, 0
+    A = None
     for it in range(1, cfg.max_iterations + 1):
         moved = src @ T[:3, :3].T + T[:3, 3]
         d, j = tree.query(moved, k=1, distance_upper_bound=gate)
@@ -217,13 +250,32 @@ def point_to_plane_icp(
             break
         p, q, n = moved[m], tgt[j[m]], nrm[j[m]]
         r = np.einsum("ij,ij->i", n, p - q)
-        w = _weights(r, cfg.kernel, cfg.kernel_scale)
+        if sigma is not None:  # per-point noise: residuals in units of the sensor's σ
+            sg = np.maximum(sigma(np.linalg.norm(q, axis=1)), 1e-9)
+            r, J_scale = r / sg, 1.0 / sg
+        else:
+            J_scale = None
+        scale = cfg.kernel_scale
+        if cfg.adaptive_scale:
+            scale = max(scale, 1.4826 * float(np.median(np.abs(r))))
+        w = _weights(r, cfg.kernel, scale)
         if planar:
             J = np.column_stack([n[:, 0], n[:, 1], n[:, 1] * p[:, 0] - n[:, 0] * p[:, 1]])
         else:
             J = np.column_stack([np.cross(p, n), n])
+        if J_scale is not None:
+            J = J * J_scale[:, None]
         A = (J * w[:, None]).T @ J
         b = -(J * w[:, None]).T @ r
+        if prior is not None:
+            # MAP step: residuals in units of the kernel scale make A an information
+            # matrix (÷ ``correlation``: neighbouring residuals are not independent), and
+            # the prior adds Jpᵀ Λ Jp with the prior's parameters p(T) − p(prior).
+            A = A / (scale**2 * cfg.correlation)
+            b = b / (scale**2 * cfg.correlation)
+            e, Jp = _prior_residual(T, prior, planar)
+            A = A + Jp.T @ prior_information @ Jp
+            b = b - Jp.T @ prior_information @ e
         try:
             x = np.linalg.solve(A + 1e-9 * np.trace(A) * np.eye(len(A)), b)
         except np.linalg.LinAlgError:
@@ -245,7 +297,12 @@ def point_to_plane_icp(
             converged = True
             break
         gate = max(gate * ratio, cfg.min_distance)
-    return RegistrationResult(T, it, err, converged, frac)
+    obs = float("nan")
+    if A is not None:
+        block = A[:2, :2] if planar else A[3:, 3:]
+        ev = np.linalg.eigvalsh(block)
+        obs = float(ev[0] / ev[-1]) if ev[-1] > 0 else 0.0
+    return RegistrationResult(T, it, err, converged, frac, obs)
 
 
 def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:

@@ -7,6 +7,12 @@ clouds were "filtered with a confidence value of 6×10⁶" (E.2). Units: I in th
 amplitude counts, D in mm; :class:`cinav.tof.camera.SR3000` documents how our simulated
 amplitude counts are scaled so that this threshold does what the thesis says.
 
+The thesis fixes the threshold for its camera and rooms. :func:`adaptive_threshold` is our rule
+for other data, in the thesis's own terms: valid measurements cluster, ambiguous ones are
+*outlying low* values, so the threshold is a robust lower outlier bound of log R (median minus
+``k`` robust standard deviations, from the median absolute deviation), never above the
+thesis's 6·10⁶ times ``cap`` (so that a scene of uniformly bright returns is not cut in half).
+
 The floor filter keeps points above a safe height (10 mm) in the robot frame (z up, floor
 at 0).
 """
@@ -20,6 +26,7 @@ from cinav.tof.mount import RAW_TO_UPRIGHT, Mount
 __all__ = [
     "RELIABILITY_THRESHOLD",
     "SAFE_HEIGHT_MM",
+    "adaptive_threshold",
     "filter_points",
     "floor_mask",
     "reliability",
@@ -37,6 +44,31 @@ def reliability(amplitude: np.ndarray, distance: np.ndarray) -> np.ndarray:
     [100000.0, 5000.0]
     """
     return np.asarray(amplitude, dtype=np.float64) * np.asarray(distance, dtype=np.float64)
+
+
+def adaptive_threshold(
+    amplitude: np.ndarray, distance: np.ndarray, k: float = 3.0, *, cap: float = 1.0
+) -> float:
+    """The lower-outlier bound of R = I·D for one frame: ``exp(median − k·1.4826·MAD)`` of
+    log R over the pixels with a return, at most ``cap · 6·10⁶``.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> amp = rng.normal(4000, 400, 1000).clip(1)
+    >>> amp[:50] = 5.0  # ambiguous returns
+    >>> t = adaptive_threshold(amp, np.full(1000, 2000.0))
+    >>> bool(5.0 * 2000 < t < 3000 * 2000)
+    True
+    """
+    r = reliability(amplitude, distance)
+    r = r[(r > 0) & np.isfinite(r)]
+    if r.size == 0:
+        return float(RELIABILITY_THRESHOLD * cap)
+    lr = np.log(r)
+    med = np.median(lr)
+    mad = 1.4826 * np.median(np.abs(lr - med))
+    return float(min(np.exp(med - k * mad), RELIABILITY_THRESHOLD * cap))
 
 
 def reliability_mask(
@@ -60,16 +92,21 @@ def filter_points(
     z: np.ndarray,
     *,
     mount: Mount | None = None,
-    threshold: float = RELIABILITY_THRESHOLD,
+    threshold: float | str = RELIABILITY_THRESHOLD,
     safe_height_mm: float = SAFE_HEIGHT_MM,
 ) -> tuple[np.ndarray, np.ndarray]:
     """One frame's filtered cloud (Algorithm 3.1 steps 2–3), mm.
 
     Returns ``(camera, robot)``, each (k, 3) float64: the kept points in the upright camera
     frame (x right, y down, z forward; the data of E.2's secuenciaPuntos is "rotated 90° CCW")
-    and in the robot frame.
+    and in the robot frame. ``threshold`` is R's lower bound, or ``"adaptive"`` for
+    :func:`adaptive_threshold` of this frame.
     """
     mount = mount or Mount()
+    if isinstance(threshold, str):
+        if threshold != "adaptive":
+            raise ValueError(f"threshold: expected a number or 'adaptive', got {threshold!r}")
+        threshold = adaptive_threshold(amplitude, distance)
     raw = np.stack([np.asarray(a, dtype=np.float64) for a in (x, y, z)], axis=-1)
     keep = reliability_mask(amplitude, distance, threshold)
     pts = raw[keep]

@@ -1,0 +1,93 @@
+"""Table 3.1 on any walk: every method's path errors against the reference, beside odometry.
+
+Pure arrays in, numbers out: used by ``cinav reproduce`` (chapter 3) and
+``benchmarks/egomotion.py`` so that the report and the benchmark measure the same thing.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from cinav.datasets.depth_sequence import planar_to_matrices
+from cinav.egomotion.metrics import trajectory_errors
+from cinav.egomotion.pipeline import EgomotionConfig, default_config, run_egomotion
+
+__all__ = ["METHOD_ROWS", "evaluate_planar_walk"]
+
+METHOD_ROWS: dict[str, dict] = {
+    "es": {"method": "es"},
+    "es-mean": {"method": "es-mean"},
+    "besl": {"method": "besl"},
+    "zinsser": {"method": "zinsser"},
+    "jost": {"method": "jost"},
+    "chow": {"method": "chow"},
+    "p2pl": {"method": "p2pl", "prior": "constant-velocity"},
+    "p2pl+odometry": {"method": "p2pl", "prior": "odometry"},
+    "es-p2pl": {"method": "es-p2pl", "prior": "none"},
+    "es-p2pl+odometry": {"method": "es-p2pl", "prior": "odometry"},
+}
+"""Row name → :class:`EgomotionConfig` fields. The first six are the thesis's table 3.1
+(its ES with median and mean fitness and its four peers, all on Neural Gas codebooks); the
+others are cinav's (not in the thesis)."""
+
+
+def _row(errors: dict, seconds: float, n: int, degenerate: int) -> dict:
+    return {
+        "mean_error_m": errors["mean_error_m"],
+        "accumulated_error_m": errors["accumulated_error_m"],
+        "final_error_m": errors["final_error_m"],
+        "ate_rmse_m": errors["ate_rmse_m"],
+        "rpe_trans_m": errors["rpe_trans_m"],
+        "rpe_rot_deg": errors["rpe_rot_deg"],
+        "seconds": seconds,
+        "frames_per_second": n / seconds if seconds > 0 else float("inf"),
+        "degenerate_frames": degenerate,
+    }
+
+
+def evaluate_planar_walk(
+    clouds: Sequence[np.ndarray],
+    true_poses: np.ndarray,
+    odometry: np.ndarray,
+    rows: Sequence[str] = tuple(METHOD_ROWS),
+    *,
+    codebook: int = 100,
+    seed: int = 0,
+    overrides: dict | None = None,
+) -> dict[str, dict]:
+    """Run each row's method on a planar walk and measure it as table 3.1 does.
+
+    Parameters
+    ----------
+    clouds : sequence of (k, 3) robot-frame clouds, mm
+    true_poses, odometry : (n, 3) x mm, y mm, θ deg, in the walk's start frame
+    rows : names of :data:`METHOD_ROWS`
+    codebook, seed : Neural Gas codevectors, seed of every method
+    overrides : extra :class:`EgomotionConfig` fields for every row
+
+    Returns
+    -------
+    dict row → errors (m, unaligned, from the first frame, as table 3.1: ``mean_error_m``,
+    ``accumulated_error_m``, ``final_error_m``; plus ``ate_rmse_m`` after a rigid alignment and
+    the RPE), ``seconds``, ``frames_per_second``, ``degenerate_frames``. The row
+    ``"odometry"`` is always first.
+    """
+    true = np.asarray(true_poses, dtype=np.float64)
+    odo = np.asarray(odometry, dtype=np.float64)
+    to_m = np.array([1000.0, 1000.0, 1.0])
+    n = len(clouds)
+    out = {"odometry": _row(trajectory_errors(odo / to_m, true / to_m, degrees=True), 0.0, n, 0)}
+    odo_m = planar_to_matrices(odo)
+    for name in rows:
+        fields = METHOD_ROWS[name] | {"codebook": codebook, "seed": seed} | (overrides or {})
+        cfg: EgomotionConfig = default_config(True, **fields)
+        t0 = time.perf_counter()
+        res = run_egomotion(list(clouds), cfg, odometry=odo_m, planar=True)
+        sec = time.perf_counter() - t0
+        err = trajectory_errors(res.poses / to_m, true / to_m, degrees=True)
+        out[name] = _row(err, sec, n, int(res.degenerate.sum()))
+        out[name]["poses"] = res.poses
+    return out

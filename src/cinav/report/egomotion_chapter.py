@@ -1,0 +1,308 @@
+"""``cinav reproduce`` chapter 3: egomotion from ToF frames (tables 3.1, 3.2; figures 3.8–3.11).
+
+The thesis's walk (269 frames, wall following in the 88 m² room 125, its Pioneer's odometry)
+is not available; :mod:`cinav.simulate.tof_walk` renders the same kind of walk with exact
+ground truth and a Pioneer-like odometry. Table 3.1 compares odometry, the thesis's ES (median
+and mean fitness) and its four peers on Neural Gas codebooks, plus cinav's methods (not in the
+thesis): point-to-plane refinement with a constant-velocity or an odometry prior (the thesis's
+"next step", fusing with odometry), and the ES as the starting guess of that refinement.
+Table 3.2 gives the times, with 100 and 400 codevectors and the ES with and without a kd-tree.
+The data differ (simulated rooms vs the thesis's recorded walk): the thesis's numbers are shown
+for scale, not as a target.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from cinav.egomotion.evaluate import evaluate_planar_walk
+from cinav.report.chapter import ChapterResult
+from cinav.report.markdown import table
+from cinav.simulate.tof_walk import simulate_tof_travel
+
+__all__ = ["THESIS_TABLE_3_1", "THESIS_TABLE_3_2", "run_egomotion_chapter"]
+
+#: thesis table 3.1, mm: mean, accumulated, final error (269-frame walk, room 125 CW)
+THESIS_TABLE_3_1 = {
+    "odometry": (2585, 695602, 5255),
+    "es": (2952, 794266, 3881),
+    "zinsser": (12711, 3419386, 10291),
+    "besl": (9300, 2501695, 3017),
+    "chow": (6893, 1854391, 2999),
+    "jost": (8738, 2350702, 8478),
+}
+#: thesis table 3.2, seconds for the 269 frames: (100 codevectors, 400 codevectors)
+THESIS_TABLE_3_2 = {
+    "besl": (84, 394),
+    "chow": (5224, 14936),
+    "es (no kd-tree)": (9564, None),
+    "es": (277, 964),
+    "jost": (63, 257),
+    "zinsser": (50, 389),
+}
+THESIS_FRAMES = 269
+LABELS = {
+    "es": "ES (median fitness)",
+    "es-mean": "ES (mean fitness)",
+    "besl": "Besl–McKay ICP",
+    "zinsser": "Zinsser ICP",
+    "jost": "Jost multi-resolution ICP",
+    "chow": "Chow dynamic GA",
+    "p2pl": "cinav: point-to-plane, constant velocity",
+    "p2pl+odometry": "cinav: point-to-plane + odometry (MAP)",
+    "es-p2pl": "cinav: ES → point-to-plane",
+    "es-p2pl+odometry": "cinav: ES → point-to-plane + odometry",
+}
+THESIS_ROWS = ("es", "es-mean", "zinsser", "besl", "chow", "jost")
+CINAV_ROWS = ("p2pl", "p2pl+odometry", "es-p2pl+odometry")
+OTHER_WALKS = (("125", "ccw"), ("125", "zz"), ("126", "cw"), ("126", "ccw"), ("126", "zz"))
+
+
+def _errors_along(poses: np.ndarray, true: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(np.asarray(poses)[:, :2] - true[:, :2], axis=1) / 1000.0
+
+
+def _time_rows(clouds, true, odo, rows, codebook, seed, overrides=None) -> dict[str, float]:
+    res = evaluate_planar_walk(
+        clouds, true, odo, rows, codebook=codebook, seed=seed, overrides=overrides
+    )
+    return {k: v["seconds"] for k, v in res.items() if k != "odometry"} | {"_res": res}
+
+
+def run_egomotion_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResult:
+    """Simulate the walks, run every method, and regenerate tables 3.1, 3.2 and figures
+    3.8–3.11. ``quick``: the first 80 frames of room 125 CW, 400 codevectors on 20 frames, no
+    other walks."""
+    from cinav.viz import png_bytes
+    from cinav.viz.egomotion import error_figure, path_figure
+
+    t0 = time.perf_counter()
+    max_frames = 80 if quick else None
+    walk = simulate_tof_travel("125", "cw", seed, max_frames=max_frames)
+    n = len(walk)
+    true, odo = walk.true_poses, walk.odometry
+    rows = THESIS_ROWS + CINAV_ROWS
+    main = evaluate_planar_walk(walk.clouds_robot, true, odo, rows, seed=seed)
+
+    # table 3.1
+    t31 = []
+    for name in ("odometry", *rows):
+        r = main[name]
+        row = {
+            "method": LABELS.get(name, name),
+            "mean": 1000 * r["mean_error_m"],
+            "acc": 1000 * r["accumulated_error_m"],
+            "final": 1000 * r["final_error_m"],
+            "ate": 1000 * r["ate_rmse_m"],
+            "degenerate": r["degenerate_frames"],
+        }
+        if name in THESIS_TABLE_3_1:
+            row["t_mean"], row["t_acc"], row["t_final"] = THESIS_TABLE_3_1[name]
+        t31.append(row)
+
+    # table 3.2: times with 100 and 400 codevectors, ES with and without a kd-tree
+    n400 = 20 if quick else n
+    sub = slice(0, n400)
+    timing_rows = ("es", "zinsser", "besl", "chow", "jost")
+    c400 = _time_rows(walk.clouds_robot[sub], true[sub], odo[sub], timing_rows, 400, seed)
+    res400 = c400.pop("_res")
+    n_brute = min(n, 20)
+    brute = evaluate_planar_walk(
+        walk.clouds_robot[:n_brute],
+        true[:n_brute],
+        odo[:n_brute],
+        ("es",),
+        seed=seed,
+        overrides={"es_backend": "bruteforce"},
+    )
+    t32 = []
+    for name in ("besl", "chow", "es (no kd-tree)", "es", "jost", "zinsser"):
+        if name == "es (no kd-tree)":
+            per100 = brute["es"]["seconds"] / n_brute
+            per400 = None
+        else:
+            per100 = main[name]["seconds"] / n
+            per400 = c400[name] / n400
+        th = THESIS_TABLE_3_2[name]
+        t32.append(
+            {
+                "method": name,
+                "s100": per100 * THESIS_FRAMES,
+                "s400": None if per400 is None else per400 * THESIS_FRAMES,
+                "t100": th[0],
+                "t400": th[1],
+                "ms100": 1000 * per100,
+            }
+        )
+    for name in CINAV_ROWS:
+        t32.append(
+            {
+                "method": LABELS[name],
+                "s100": main[name]["seconds"] / n * THESIS_FRAMES,
+                "ms100": 1000 * main[name]["seconds"] / n,
+            }
+        )
+
+    # other walks (full mode)
+    others: dict[str, Any] = {}
+    if not quick:
+        for room, path in OTHER_WALKS:
+            w = simulate_tof_travel(room, path, seed)
+            res = evaluate_planar_walk(
+                w.clouds_robot, w.true_poses, w.odometry, ("es", *CINAV_ROWS), seed=seed
+            )
+            others[f"{room}{path}"] = {
+                k: {kk: vv for kk, vv in v.items() if kk != "poses"} for k, v in res.items()
+            }
+
+    # figures 3.8-3.11 (and cinav's paths)
+    P = {k: v["poses"] for k, v in main.items() if "poses" in v}
+    figs = {
+        "figure_3_8_es_median_mean.png": path_figure(
+            [
+                (
+                    "Fig. 3.8: ES with median and mean fitness",
+                    {"true": true, "odometry": odo, "ES median": P["es"], "ES mean": P["es-mean"]},
+                )
+            ]
+        ),
+        "figure_3_9_codebook_100_400.png": path_figure(
+            [
+                (
+                    f"Fig. 3.9: ES with 100 and 400 codevectors (first {n400} frames)",
+                    {"true": true[sub], "ES 100": P["es"][sub], "ES 400": res400["es"]["poses"]},
+                )
+            ]
+        ),
+        "figure_3_10_es_vs_peers.png": path_figure(
+            [
+                (
+                    "Fig. 3.10: ES and the thesis's peers",
+                    {
+                        "true": true,
+                        "ES": P["es"],
+                        "Zinsser": P["zinsser"],
+                        "Besl": P["besl"],
+                        "Jost": P["jost"],
+                        "Chow": P["chow"],
+                    },
+                )
+            ]
+        ),
+        "figure_3_11_error_along_path.png": error_figure(
+            "Fig. 3.11: position error along the path",
+            {"odometry": _errors_along(odo, true)}
+            | {LABELS[k]: _errors_along(P[k], true) for k in ("es", *THESIS_ROWS[2:], *CINAV_ROWS)},
+        ),
+        "cinav_paths.png": path_figure(
+            [
+                (
+                    "cinav's methods",
+                    {"true": true, "odometry": odo} | {LABELS[k]: P[k] for k in CINAV_ROWS},
+                )
+            ]
+        ),
+    }
+    figures = {k: png_bytes(f) for k, f in figs.items()}
+
+    results: dict[str, Any] = {
+        "walk": {"room": "125", "path": "cw", "frames": n, "seed": seed},
+        "table_3_1": t31,
+        "table_3_2": t32,
+        "paths": {k: v["poses"].tolist() for k, v in main.items() if "poses" in v}
+        | {"true": true.tolist(), "odometry": odo.tolist()},
+        "other_walks": others,
+        "seconds": time.perf_counter() - t0,
+    }
+    lines = [
+        "## Egomotion from ToF frames (thesis chapter 3)",
+        "",
+        f"Simulated room 125, clockwise wall following, {n} frames (seed {seed}). Errors in mm "
+        "against the true path, unaligned, from the first frame (table 3.1's definitions); "
+        "ATE after a rigid alignment. Thesis: its own recorded 269-frame walk in the real room "
+        "125 — different data, shown for scale.",
+        "",
+        "### Table 3.1: path errors (mm)",
+        "",
+        table(
+            t31,
+            [
+                ("method", "method"),
+                ("mean", "mean"),
+                ("acc", "accumulated"),
+                ("final", "final"),
+                ("ate", "ATE"),
+                ("degenerate", "degenerate frames"),
+                ("t_mean", "thesis mean"),
+                ("t_acc", "thesis acc."),
+                ("t_final", "thesis final"),
+            ],
+        ),
+        "",
+        f"### Table 3.2: times (s) for {THESIS_FRAMES} frames",
+        "",
+        f"Ours: measured per frame on {n} frames (400 codevectors: {n400} frames; ES without "
+        f"kd-tree: {n_brute} frames, brute-force nearest neighbours) and scaled to "
+        f"{THESIS_FRAMES} frames, Neural Gas fitting included; the thesis's Matlab times "
+        "exclude it.",
+        "",
+        table(
+            t32,
+            [
+                ("method", "method"),
+                ("ms100", "ours ms/frame (100)"),
+                ("s100", "ours 100 cv"),
+                ("s400", "ours 400 cv"),
+                ("t100", "thesis 100 cv"),
+                ("t400", "thesis 400 cv"),
+            ],
+        ),
+        "",
+    ]
+    if others:
+        rows_o = []
+        for key, res in others.items():
+            for name, r in res.items():
+                rows_o.append(
+                    {
+                        "walk": key,
+                        "method": LABELS.get(name, name),
+                        "mean": 1000 * r["mean_error_m"],
+                        "final": 1000 * r["final_error_m"],
+                        "ate": 1000 * r["ate_rmse_m"],
+                    }
+                )
+        lines += [
+            "### The other simulated walks (mm)",
+            "",
+            table(
+                rows_o,
+                [
+                    ("walk", "walk"),
+                    ("method", "method"),
+                    ("mean", "mean"),
+                    ("final", "final"),
+                    ("ate", "ATE"),
+                ],
+            ),
+            "",
+        ]
+    lines += [f"![{k}]({k})" for k in figures] + [""]
+    return ChapterResult(
+        name="egomotion",
+        title="Egomotion from ToF frames (chapter 3)",
+        results=results,
+        summary_md="\n".join(lines),
+        config={
+            "seed": seed,
+            "quick": quick,
+            "frames": n,
+            "codebook": 100,
+            "frames_400": n400,
+            "other_walks": [f"{r}{p}" for r, p in OTHER_WALKS] if not quick else [],
+        },
+        figures=figures,
+    )
