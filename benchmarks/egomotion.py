@@ -114,7 +114,7 @@ def walks(quick: bool, seed: int) -> dict:
                     f"{r['mean_error_m']:.3f}",
                     f"{r['final_error_m']:.3f}",
                     f"{r['ate_rmse_m']:.3f}",
-                    f"{r['frames_per_second']:.1f}" if name != "odometry" else "",
+                    f"{r['frames_per_second']:.1f}" if r["frames_per_second"] else "",
                     r["degenerate_frames"],
                     ok,
                 ]

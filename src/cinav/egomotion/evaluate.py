@@ -43,7 +43,7 @@ def _row(errors: dict, seconds: float, n: int, degenerate: int) -> dict:
         "rpe_trans_m": errors["rpe_trans_m"],
         "rpe_rot_deg": errors["rpe_rot_deg"],
         "seconds": seconds,
-        "frames_per_second": n / seconds if seconds > 0 else float("inf"),
+        "frames_per_second": n / seconds if seconds > 0 else None,
         "degenerate_frames": degenerate,
     }
 

@@ -73,7 +73,10 @@ class EgomotionConfig:
     does not say how it initialises; a warm start is 5× faster for the same quantisation
     error, ``benchmarks/es_speed.py``); ``es_backend``: the ES's nearest-neighbour search
     (``"auto"``, ``"numba"``, ``"numpy"`` kd-tree, ``"bruteforce"``: table 3.2's "without
-    kd-tree"); ``dof``: ``"planar"`` (Δx, Δy, Δθ), ``"6dof"``, or
+    kd-tree"); ``es_max_generations``: with the thesis's fixed mutation σ the stopping rule
+    of eqs. 3.5–3.6 rarely ends a run, so this limit does; the best fitness and the step
+    errors are the same at 100, 150, 200 and 300 generations on the simulated room-125 walk
+    (60 registrations, measured), so 100; ``dof``: ``"planar"`` (Δx, Δy, Δθ), ``"6dof"``, or
     ``"auto"`` (planar for robot-frame data); ``prior``: see the module docstring;
     ``voxel_mm``/``normals_k``: keyframe voxels and normals; ``source_voxel_mm``,
     ``source_points``: the registered frame's voxels and their random subsample;
@@ -91,6 +94,7 @@ class EgomotionConfig:
     ng_epochs: int = 10
     ng_warm_start: bool = True
     es_backend: str = "auto"
+    es_max_generations: int = 100
     dof: str = "auto"
     prior: str = "auto"
     min_points: int = 50
@@ -234,6 +238,7 @@ def register_step(
     planar: bool = True,
     initial: np.ndarray | None = None,
     es_backend: str = "auto",
+    es_max_generations: int = 300,
 ) -> np.ndarray:
     """The 4×4 transform (point units) taking ``source`` points onto ``target`` points.
 
@@ -247,7 +252,15 @@ def register_step(
         fit = "median" if method == "es" else "mean"
         if planar:
             h0 = (init[0, 3], init[1, 3], float(np.arctan2(init[1, 0], init[0, 0])))
-            res = es_register(source, target, rng=rng, fitness=fit, initial=h0, backend=es_backend)
+            res = es_register(
+                source,
+                target,
+                rng=rng,
+                fitness=fit,
+                initial=h0,
+                backend=es_backend,
+                max_generations=es_max_generations,
+            )
             return _planar_matrix(*(float(v) for v in res.transform[:3]))
         from scipy.spatial.transform import Rotation
 
@@ -255,7 +268,14 @@ def register_step(
 
         h0 = np.concatenate([init[:3, 3], Rotation.from_matrix(init[:3, :3]).as_euler("xyz")])
         res = es_register(
-            source, target, rng=rng, fitness=fit, initial=h0, dof=6, backend=es_backend
+            source,
+            target,
+            rng=rng,
+            fitness=fit,
+            initial=h0,
+            dof=6,
+            backend=es_backend,
+            max_generations=es_max_generations,
         )
         return transform_matrix(res.transform)
     from cinav.egomotion import genetic, icp
@@ -447,6 +467,7 @@ def run_egomotion(
                 planar=planar,
                 initial=np.linalg.inv(M_prior),
                 es_backend=cfg.es_backend,
+                es_max_generations=cfg.es_max_generations,
             )
             M = np.linalg.inv(T)
         elif cfg.method in THESIS_METHODS or cfg.method == "es-p2pl":

@@ -43,6 +43,7 @@ CHAPTERS: dict[str, str] = {
     "optical-walks": "cinav.report.optical_walks_chapter:run_optical_walks_chapter",
     "places": "cinav.report.places_chapter:run_places_chapter",
     "egomotion": "cinav.report.egomotion_chapter:run_egomotion_chapter",
+    "hose": "cinav.report.hose_chapter:run_hose_chapter",
 }
 """Chapter name → ``"module:function"``, in the order a full run takes them.
 
