@@ -47,6 +47,8 @@ def test_run_then_evaluate(walk, capsys):
             str(out),
             "--json",
             str(root / "run.json"),
+            "--reference-out",
+            str(root / "ref.tum"),
         ]
     )
     assert rc == 0
@@ -55,6 +57,10 @@ def test_run_then_evaluate(walk, capsys):
     summary = json.loads((root / "run.json").read_text())
     assert summary["prior"] == "odometry" and summary["dof"] == "planar"
     assert summary["errors"]["final_error_m"] < 0.05
+    ref = read_tum_trajectory(root / "ref.tum")
+    np.testing.assert_allclose(
+        ref.positions, read_tum_trajectory(root / "gt.tum").positions, atol=2e-4
+    )
     rc = main(
         [
             "egomotion",

@@ -63,8 +63,16 @@ def run(
     json_out: Annotated[
         Path | None, typer.Option("--json", help="Write the run's summary and config here.")
     ] = None,
+    reference_out: Annotated[
+        Path | None,
+        typer.Option("--reference-out", help="Also write the data's reference path (TUM)."),
+    ] = None,
 ) -> None:
-    """Estimate the camera's (or robot's) path and write it as a TUM trajectory."""
+    """Estimate the camera's (or robot's) path and write it as a TUM trajectory.
+
+    Both trajectories start at the origin (the first kept frame), in metres; with a reference
+    the summary line and the JSON give the errors of ``cinav egomotion evaluate``.
+    """
     import numpy as np
     from rich.progress import Progress
 
@@ -118,6 +126,17 @@ def run(
     if seq.reference is not None and np.isfinite(seq.reference[:n]).all():
         ref = np.linalg.inv(seq.reference[0]) @ seq.reference[:n]
         summary["errors"] = trajectory_errors(res.matrices, ref)
+        if reference_out is not None:
+            rq = _matrices_to_tum(ref, ts)
+            write_tum_trajectory(
+                reference_out,
+                ts,
+                rq.positions,
+                rq.quaternions,
+                header=f"reference of {seq.name} (first frame = origin)",
+            )
+    elif reference_out is not None:
+        raise ConfigError(f"--reference-out: {dataset} has no reference trajectory")
     if rec is not None:
         rec.trajectory(res.matrices, seq.reference[:n] if seq.reference is not None else None)
         rec.close()
