@@ -163,14 +163,14 @@ def _chain(steps):
     return np.asarray(W)
 
 
-def _peer_small_gicp(clouds):
+def _peer_small_gicp(clouds, resolution: float = 0.025):
     import small_gicp
 
     W, last = [np.eye(4)], np.eye(4)
     prev = None
     t0 = time.perf_counter()
     for c in clouds:
-        pcd, tree = small_gicp.preprocess_points(c, downsampling_resolution=0.05)
+        pcd, tree = small_gicp.preprocess_points(c, downsampling_resolution=resolution)
         if prev is not None:
             r = small_gicp.align(
                 prev[0],
@@ -267,7 +267,8 @@ def real_depth(quick: bool, seed: int) -> dict:
             continue
         out[name] = {"ape_mm": _ape_mm(r.matrices, gt), "ms_per_frame": 1000 * sec / n}
     peers = [
-        ("small_gicp GICP", _peer_small_gicp),
+        ("small_gicp GICP (2.5 cm voxels)", _peer_small_gicp),
+        ("small_gicp GICP (5 cm voxels)", lambda c: _peer_small_gicp(c, 0.05)),
         ("Open3D point-to-plane", lambda c: _peer_open3d(c, True)),
         ("Open3D point-to-point", lambda c: _peer_open3d(c, False)),
         ("KISS-ICP", _peer_kiss),

@@ -20,3 +20,23 @@ def test_places_chapter_quick():
     gp = res.results["gardens_point"]
     if "skipped" not in gp:
         assert gp["best"]["day_right→night_right"] > 0.6
+
+
+def test_egomotion_chapter_quick():
+    from cinav.report.egomotion_chapter import THESIS_TABLE_3_1, run_egomotion_chapter
+
+    res = run_egomotion_chapter(seed=0, quick=True)
+    rows = {r["method"]: r for r in res.results["table_3_1"]}
+    odo = rows["odometry"]
+    assert odo["t_final"] == THESIS_TABLE_3_1["odometry"][2]  # the thesis's number beside ours
+    # every row is a finite, non-negative error; the fused method tracks better than odometry
+    for r in rows.values():
+        assert 0 <= r["mean"] <= r["acc"] and r["final"] >= 0
+    fused = rows["cinav: point-to-plane + odometry (MAP)"]
+    assert fused["mean"] < odo["mean"] and fused["final"] < odo["final"]
+    times = {r["method"]: r for r in res.results["table_3_2"]}
+    assert times["es (no kd-tree)"]["t100"] == 9564
+    assert times["es (no kd-tree)"]["ms100"] > times["es (cinav's numba grid search)"]["ms100"]
+    assert set(res.figures) >= {"figure_3_8_es_median_mean.png", "figure_3_11_error_along_path.png"}
+    assert all(png.startswith(b"\x89PNG") for png in res.figures.values())
+    assert "Table 3.1" in res.summary_md and "Table 3.2" in res.summary_md

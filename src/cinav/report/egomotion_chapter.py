@@ -110,26 +110,30 @@ def run_egomotion_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResul
     c400 = _time_rows(walk.clouds_robot[sub], true[sub], odo[sub], timing_rows, 400, seed)
     res400 = c400.pop("_res")
     n_brute = min(n, 20)
-    brute = evaluate_planar_walk(
-        walk.clouds_robot[:n_brute],
-        true[:n_brute],
-        odo[:n_brute],
-        ("es",),
-        seed=seed,
-        overrides={"es_backend": "bruteforce"},
-    )
+    backends = {}
+    for label, backend in (("es (no kd-tree)", "bruteforce"), ("es (kd-tree)", "numpy")):
+        b = evaluate_planar_walk(
+            walk.clouds_robot[:n_brute],
+            true[:n_brute],
+            odo[:n_brute],
+            ("es",),
+            seed=seed,
+            overrides={"es_backend": backend},
+        )
+        backends[label] = b["es"]["seconds"] / n_brute
     t32 = []
-    for name in ("besl", "chow", "es (no kd-tree)", "es", "jost", "zinsser"):
-        if name == "es (no kd-tree)":
-            per100 = brute["es"]["seconds"] / n_brute
-            per400 = None
+    for name in ("besl", "chow", "es (no kd-tree)", "es (kd-tree)", "es", "jost", "zinsser"):
+        if name in backends:
+            per100, per400 = backends[name], None
         else:
             per100 = main[name]["seconds"] / n
             per400 = c400[name] / n400
-        th = THESIS_TABLE_3_2[name]
+        th = THESIS_TABLE_3_2.get("es" if name == "es (kd-tree)" else name, (None, None))
+        if name == "es":
+            th = (None, None)
         t32.append(
             {
-                "method": name,
+                "method": "es (cinav's numba grid search)" if name == "es" else name,
                 "s100": per100 * THESIS_FRAMES,
                 "s400": None if per400 is None else per400 * THESIS_FRAMES,
                 "t100": th[0],
@@ -244,8 +248,9 @@ def run_egomotion_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResul
         "",
         f"### Table 3.2: times (s) for {THESIS_FRAMES} frames",
         "",
-        f"Ours: measured per frame on {n} frames (400 codevectors: {n400} frames; ES without "
-        f"kd-tree: {n_brute} frames, brute-force nearest neighbours) and scaled to "
+        f"Ours: measured per frame on {n} frames (400 codevectors: {n400} frames; the ES with "
+        f"scipy's kd-tree and without one (brute-force nearest neighbours): {n_brute} frames) "
+        "and scaled to "
         f"{THESIS_FRAMES} frames, Neural Gas fitting included; the thesis's Matlab times "
         "exclude it.",
         "",
