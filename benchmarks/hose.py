@@ -45,9 +45,12 @@ def _goal(name: str, measured: float, limit: float, *, at_least: bool, unit: str
     }
 
 
-#: A 1 cm electrical cable ten times stiffer than PhysicsParams' default bending stiffness
-#: (5e-4 N m²): with the default the hose folds at the bearings (see the report)
-STIFF_CABLE = EpisodeConfig(physics_params=PhysicsParams(hose_bending_stiffness=5e-3))
+#: The first physics, as a peer of today's defaults: a soft cable (EI 5e-4 N m²), no contact
+#: between the robots and the hose, starts not left to settle
+FIRST_PHYSICS = EpisodeConfig(
+    physics_params=PhysicsParams(hose_bending_stiffness=5e-4, robot_hose_contact=False),
+    settle_s=0.0,
+)
 
 
 def closed_loop(
@@ -278,13 +281,16 @@ def main() -> None:
         "perception": perception(args.seed, args.quick),
         "radio": radio(args.seed),
         "closed_loop": closed_loop(args.seed, args.quick),
-        "closed_loop_stiff_cable": closed_loop(
-            args.seed, args.quick, STIFF_CABLE, " (cable EI 5e-3 N m², not the default)"
+        "closed_loop_first_physics": closed_loop(
+            args.seed,
+            args.quick,
+            FIRST_PHYSICS,
+            " (first physics: EI 5e-4 N m², no robot–hose contact, no settling)",
         ),
     }
     goals = (
         payload["closed_loop"]["goals"]
-        + payload["closed_loop_stiff_cable"]["goals"]
+        + payload["closed_loop_first_physics"]["goals"]
         + payload["perception"]["goals"]
         + payload["radio"]["goals"]
     )

@@ -141,6 +141,28 @@ def test_controller_when_a_segment_is_not_seen():
     assert stopper.levels == ["cruise", "stop", "fast"]
 
 
+def test_fast_needs_a_chord_of_a_stretched_segment():
+    """cinav's fast_min_chord: eq. 4.2 says stretched, the robots' floor distance says slack."""
+    ctl = Controller(ControlParams(refresh_frames=0, fast_min_chord=0.85))  # of the 1 m
+    # c1 = 0.04 but the robots only 0.6 m apart (a hairpin along their line): cruise
+    ctl.step([0.04, 0.04], 0.0, chords=[0.6, 0.96])
+    assert ctl.levels == ["cruise", "cruise", "fast"]
+    assert ctl.states[1] == "advancing"
+    ctl.step([0.04, 0.04], 0.0, chords=[0.85, np.nan])  # at the bound; unknown: no check
+    assert ctl.levels == ["cruise", "fast", "fast"]
+    ctl.step([0.2, 0.4], 0.0, chords=[0.5, 0.5])  # the other levels are the thesis's
+    assert ctl.levels == ["cruise", "cruise", "stop"]
+    thesis = Controller()  # default: the thesis's rule alone
+    thesis.step([0.04, 0.04], 0.0, chords=[0.6, 0.6])
+    assert thesis.levels == ["cruise", "fast", "fast"]
+    with pytest.raises(InputError, match="chords"):
+        ctl.step([0.2, 0.2], 0.0, chords=[0.5])
+    with pytest.raises(InputError, match="chords"):
+        ctl.step([0.2, 0.2], 0.0, chords=[-0.5, 0.5])
+    with pytest.raises(ConfigError, match="fast_min_chord"):
+        ControlParams(fast_min_chord=1.5)
+
+
 def test_controller_refuses_bad_inputs():
     ctl = Controller()
     with pytest.raises(InputError, match="curvatures"):

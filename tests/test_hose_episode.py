@@ -13,11 +13,16 @@ from cinav.errors import ConfigError
 from cinav.hose.control import ControlParams
 from cinav.hose.episode import (
     EpisodeConfig,
+    _crossing_kinds,
     episode_gif,
     figure_4_5,
     run_episode,
     run_episodes,
 )
+from cinav.hose.metrics import hose_self_crossings
+from cinav.hose.physics import HoseSimulator, PhysicsParams
+from cinav.hose.state import HoseState
+from cinav.hose.task import random_start
 
 SHORT = EpisodeConfig(time_limit_s=6.0, record_frames=True, record_every_s=1.0)
 
@@ -52,11 +57,16 @@ def test_short_episode_closes_the_loop(short):
     # on, next to its box, where the perceived skeleton misses the fold (a known weakness)
     assert np.nanmax(err[:, 1]) < 0.01 and np.nanmax(err[:30, 0]) < 0.01
     # the controller's levels follow Algorithm 4.2 on the perceived curvatures (one frame later
-    # for the firmware, same frame for the controller)
-    for ck, lev in zip(c, r.trace["levels"], strict=True):
+    # for the firmware, same frame for the controller), fast only with the chord of a
+    # stretched segment (ControlParams.fast_min_chord)
+    chords = np.array(r.trace["chords"])
+    assert np.all((chords > 0.3) & (chords < 1.0))  # floor distances of robots on a 1 m hose
+    for ck, dk, lev in zip(c, chords, r.trace["levels"], strict=True):
         for i in range(2):
             if np.isfinite(ck[i]):
                 want = "fast" if ck[i] <= 0.15 else "stop" if ck[i] >= 0.30 else "cruise"
+                if want == "fast" and dk[i] < SHORT.control.fast_min_chord:
+                    want = "cruise"
                 assert lev[i + 1] == want
     m = r.metrics
     assert m["n_states"] == 61
@@ -152,3 +162,39 @@ def test_missing_mujoco_backend_is_a_config_error(monkeypatch):
     monkeypatch.setitem(sys.modules, "cinav.hose.mujoco_backend", None)
     with pytest.raises(ConfigError, match="cinav\\[mujoco\\]"):
         run_episode(EpisodeConfig(renderer="mujoco", time_limit_s=0.1), 0)
+
+
+def _line_with(**nodes) -> HoseState:
+    """A hose along -x, gently convex (robots at nodes 0, 20, 40), some nodes moved to
+    ``(x, dy)``: ``dy`` from the curve ``y = 0.02 x^2``."""
+    x = -0.05 * np.arange(41)
+    hose = np.column_stack([x, 0.02 * x**2])
+    for key, (nx, dy) in nodes.items():
+        hose[int(key[1:])] = (nx, 0.02 * nx**2 + dy)
+    robots = np.column_stack([hose[[0, 20, 40]], np.zeros(3)])
+    return HoseState(t=0.0, robots=robots, hose=hose)
+
+
+def test_loop_kinds_fold_at_a_bearing_under_a_robot_on_the_floor():
+    assert _crossing_kinds(_line_with()) == (False, False)
+    # segments 18 and 21 cross beside robot 1's bearing (node 20): a fold the bearing allows
+    assert _crossing_kinds(_line_with(n21=(-0.93, 0.03), n22=(-0.93, -0.03))) == (True, False)
+    # segment 10 comes back under robot 1 (x = -1.0) and crosses segment 19 there
+    under = _line_with(n10=(-0.97, 0.04), n11=(-0.97, -0.04))
+    assert _crossing_kinds(under) == (False, False)
+    # the same 0.25 m further forward, between the robots: a loop on the open floor
+    floor = _line_with(n10=(-0.72, 0.04), n11=(-0.72, -0.04))
+    assert _crossing_kinds(floor) == (False, True)
+    assert hose_self_crossings(floor.hose) == 1
+
+
+def test_settled_start_is_at_rest_and_within_the_restrictions():
+    p = PhysicsParams()
+    start = random_start(4, settle_s=2.0, physics=p)
+    assert np.array_equal(start.hose, random_start(4, settle_s=2.0, physics=p).hose)
+    assert start.t == 0.0 and hose_self_crossings(start.hose) == 0
+    sim = HoseSimulator(start, p, random_state=0)
+    sim.step(np.zeros((3, 2)), 20)  # braked robots, 0.1 s: the cable stays where it lies
+    assert np.abs(sim.state.hose - start.hose).max() < 1e-3
+    with pytest.raises(ConfigError, match="settle_s"):
+        random_start(4, settle_s=-1.0)

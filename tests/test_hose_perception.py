@@ -2,20 +2,28 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
+os.environ.setdefault("MUJOCO_GL", "egl")  # read when mujoco is first imported
+
 from cinav.errors import ConfigError, InputError
 from cinav.hose.camera import OverheadCamera, RenderParams, render
-from cinav.hose.perception import (
+from cinav.hose.mujoco_backend import MujocoLighting, mujoco_available, render_mujoco
+from cinav.hose.perception import (  # the two private helpers: hand-computed cases
     Perception,
     PerceptionParams,
+    _noise_sigma,
+    _prune_forks,
     curvature,
     perceive,
     specular_free,
     true_curvature,
 )
-from cinav.hose.state import HoseState
+from cinav.hose.state import HoseGeometry, HoseState
+from cinav.hose.task import random_start
 
 CAM = OverheadCamera()
 
@@ -86,6 +94,41 @@ def test_specular_free_hand_pixels():
     assert sf[0, 1, 2] > sf[0, 1, 1] > sf[0, 1, 0]
     # The yellowish floor: value 50, B = 180 · 50 / 230 ≈ 39, far below the robot.
     assert sf[0, 2, 2] == pytest.approx(39, abs=2)
+
+
+def test_fork_pruning_keeps_the_darker_branch():
+    # A horizontal skeleton (row 5, columns 0-14) forking at (5, 14) into two 4-pixel arms, up
+    # (dark, the hose) and down (lighter, its shadow); the main branch is 14 px long.
+    skel = np.zeros((11, 20), bool)
+    skel[5, :15] = True
+    up = [(4, 15), (3, 16), (2, 17), (1, 18)]
+    down = [(6, 15), (7, 16), (8, 17), (9, 18)]
+    for v, u in up + down:
+        skel[v, u] = True
+    dark = np.full(skel.shape, 0.9)
+    for v, u in down:
+        dark[v, u] = 0.5
+    pruned = skel.copy()
+    assert _prune_forks(pruned, dark, 6.0)
+    assert not any(pruned[v, u] for v, u in down)  # the shadow's arm is gone
+    assert (skel | ~pruned).all() and pruned.sum() == skel.sum() - 4
+    # Arms longer than max_len are not spurs; a lone spur (the hose's end) is kept.
+    same = skel.copy()
+    assert not _prune_forks(same, dark, 3.0) and (same == skel).all()
+    lone = skel.copy()
+    for v, u in down:
+        lone[v, u] = False
+    kept = lone.copy()
+    assert not _prune_forks(kept, dark, 6.0) and (kept == lone).all()
+
+
+def test_noise_estimate_is_robust_to_edges():
+    rng = np.random.default_rng(3)
+    for sigma in (2.5, 6.0):
+        img = 120.0 + rng.normal(0.0, sigma, (120, 160))
+        img[:, 80:] += 60.0  # an edge: one column of large differences in 159
+        est = _noise_sigma(np.clip(img + 0.5, 0, 255).astype(np.uint8))
+        assert est == pytest.approx(sigma, rel=0.08)
 
 
 def _projected_centres(state):
@@ -237,3 +280,49 @@ def test_no_threshold_tuned_to_the_default_look(params):
         assert p.found.all() and np.all(np.isfinite(p.curvature)), k
         err.extend(np.abs(p.curvature - true_curvature(st)[0]))
     assert np.mean(err) < 0.006
+
+
+# -- the second renderer (MuJoCo): same rules, no renderer-specific thresholds ----------------
+_GL_OK, _GL_WHY = mujoco_available(rendering=True)
+needs_gl = pytest.mark.skipif(not _GL_OK, reason=_GL_WHY)
+
+
+@pytest.fixture(scope="module")
+def mujoco_frames():
+    """10 random starts (4.2.1) rendered by MuJoCo under its default overhead lamp."""
+    states = [random_start(k) for k in range(10)]
+    return states, [render_mujoco(st, rng=k) for k, st in enumerate(states)]
+
+
+@needs_gl
+def test_mujoco_renders_robot_centroids_and_curvature(mujoco_frames):
+    # Under MuJoCo's lamp a box's sides are far darker than its roof (specular-free B about 53
+    # against 116): the region grown by hue is still the whole silhouette, so its centroid is the
+    # projection of the box's centre (growth by a fraction of the roof's level was off by up to
+    # 2.9 px, the curvature by up to 0.03).
+    err, off = [], []
+    for st, img in zip(*mujoco_frames, strict=True):
+        p = perceive(img)
+        assert p.found.all() and all(seg is not None for seg in p.segments)
+        off.append(np.linalg.norm(p.centroids - _projected_centres(st), axis=1))
+        err.extend(np.abs(p.curvature - true_curvature(st)[0]))
+    assert np.max(off) < 1.0
+    assert np.mean(err) <= 0.01 and np.max(err) < 0.03
+
+
+@needs_gl
+def test_mujoco_hose_shadow_fork_is_pruned():
+    # A straight hose: where it climbs onto a caster the lamp casts its shadow a few pixels
+    # beside it, as dark as the hose against the floor; the skeleton forks into it at every
+    # robot. Keeping only the darker (the hose's) branch of each fork and thinning the hose
+    # without the shadow, eq. 4.2 reads within 0.005 of the truth (0.0225 in the image, 0 on
+    # the floor; the fork's tip read 0.037-0.047 in the image), under both lightings.
+    g = HoseGeometry()
+    hose = np.column_stack([np.linspace(1.0, -1.0, g.n_nodes), np.zeros(g.n_nodes)])
+    st = HoseState(0.0, np.column_stack([hose[list(g.attach_nodes)], np.zeros(3)]), hose)
+    t_img, t_floor = true_curvature(st)
+    for light in (MujocoLighting(), MujocoLighting(ambient=0.5, fill=0.1, lamp=0.5)):
+        p = perceive(render_mujoco(st, rng=0, lighting=light))
+        assert p.found.all()
+        assert np.all(np.abs(p.curvature - t_img) < 0.005)
+        assert np.all(np.abs(p.curvature_floor - t_floor) < 0.005)

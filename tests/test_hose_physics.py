@@ -73,19 +73,23 @@ def test_chain_keeps_its_length_over_a_long_run(dt, duration):
 
 
 def test_step_size_hardly_changes_the_motion():
-    """The same 15 s at 2 ms and at 10 ms: robots within 2 mm, the slack hose within 5 cm.
+    """The same 15 s at 2, 5 and 10 ms: robots within 2 mm; the slack hose within 1 cm at the
+    default 5 ms, within 10 cm at 10 ms.
 
-    (A slack hose dragged over a floor with stick-slip friction is sensitive to the step; its
-    shape converges about linearly in dt, the robots' positions much faster.)
+    (A slack hose dragged over a floor with stick-slip friction is sensitive to the step, the
+    robots' positions much less. With the 1e-2 N m^2 cable, 10 ms's implicit bending damps
+    enough to send a node's stick-slip another way: 7 cm here, 4 cm with the 5e-4 cable, while
+    5 ms stays within 4 mm of 2 ms.)
     """
     ends = []
-    for dt in (0.002, 0.01):
+    for dt in (0.002, 0.005, 0.01):
         sim = HoseSimulator(random_start(1), PhysicsParams(dt=dt), random_state=0)
         sp = np.array([[0.08, 0.0], [0.05, 0.0], [0.03, 0.0]])
         ends.append(sim.step(sp, round(15.0 / dt)))
-    assert np.abs(ends[0].robots[:, :2] - ends[1].robots[:, :2]).max() < 0.002
-    assert np.abs(ends[0].hose - ends[1].hose).max() < 0.05
-    assert ends[0].attachment_force[0] == pytest.approx(ends[1].attachment_force[0], abs=0.1)
+    for end, hose_tol in zip(ends[1:], (0.01, 0.1), strict=True):
+        assert np.abs(ends[0].robots[:, :2] - end.robots[:, :2]).max() < 0.002
+        assert np.abs(ends[0].hose - end.hose).max() < hose_tol
+        assert ends[0].attachment_force[0] == pytest.approx(end.attachment_force[0], abs=0.1)
 
 
 def test_leader_drags_the_slack_hose_then_stalls_on_the_taut_hose():
@@ -96,8 +100,10 @@ def test_leader_drags_the_slack_hose_then_stalls_on_the_taut_hose():
     assert slack.robot_velocity[0, 0] == pytest.approx(0.1, abs=1e-6)
     moved = np.hypot(*(slack.hose - start.hose).T)
     assert moved[1] > 0.05 and moved[15] > 1e-3  # the hose near the leader follows it ...
-    # ... behind the held robot 1 only the bending relaxes a little against friction
-    assert moved[21:].max() < 0.005
+    # ... behind the held robot 1 only the bending relaxes against friction, as it does with
+    # every robot held (the 1e-2 N m^2 cable springs back from this tight wave by ~6 cm)
+    alone = HoseSimulator(wavy_state(), random_state=0).step(np.zeros((3, 2)), 200)
+    np.testing.assert_allclose(slack.hose[21:], alone.hose[21:], atol=1e-3)
     # dragging the slack hose costs about the floor friction of the nodes that slide
     friction_half = PhysicsParams().hose_friction * 9.81 * 0.15 * 1.0
     assert 0.05 < slack.attachment_force[0] < friction_half
@@ -109,7 +115,9 @@ def test_leader_drags_the_slack_hose_then_stalls_on_the_taut_hose():
     limit = 2 * PhysicsParams().wheel_force_max_n
     assert taut.attachment_force[0] == pytest.approx(limit, rel=0.02)
     assert taut.attachment_force[0] > 5 * slack.attachment_force[0]
-    assert abs(taut.robot_velocity[0, 0]) < 1e-3
+    # stalled: under 2 % of its 0.1 m/s setpoint (what is left is the stiff cable behind
+    # robot 1 still relaxing its bends, 1.4 mm/s after 7 s)
+    assert abs(taut.robot_velocity[0, 0]) < 2e-3
 
 
 def test_a_taut_hose_drags_a_robot_whose_wheels_cannot_hold_it():
@@ -121,10 +129,16 @@ def test_a_taut_hose_drags_a_robot_whose_wheels_cannot_hold_it():
     after = sim.step(sp, 3000)  # 30 s
     assert after.robots[2, 0] - before.robots[2, 0] > 0.5  # dragged forward though told to stop
     assert floor_curvature(after)[1] < 0.02  # by a taut hose
-    # it resists with its brakes (3 N) and, dragged at an angle, with its tyres' side grip
+    # it resists with its brakes (3 N) and, dragged at an angle, with its tyres' side grip;
+    # the attachment force is the segments' pull, the cable's bending shear at the node
+    # (EI / l^3 (D2^T D2 x), 0.2 N here) comes on top of it
     brakes = 2 * p.wheel_force_max_n
     grip = p.lateral_friction * (p.robot_mass_kg + 0.3 / 41) * 9.81
-    assert brakes * 0.98 < after.attachment_force[2] < np.hypot(brakes, grip) * 1.02
+    x = after.hose
+    shear = (
+        p.hose_bending_stiffness / GEOM.segment_length_m**3 * np.hypot(*(x[-1] - 2 * x[-2] + x[-3]))
+    )
+    assert brakes * 0.98 < after.attachment_force[2] < np.hypot(brakes, grip) * 1.02 + shear
 
 
 def test_differential_drive_tracks_its_setpoint_within_servo_limits():
@@ -224,3 +238,47 @@ def test_random_start_limits_and_goal():
     assert not goal_reached(st)
     st.robots[0, 0] = 1.8
     assert goal_reached(st) and not goal_reached(st, goal_x=1.9)
+
+
+def _deepest_in_a_footprint(state: HoseState, clear_arc: float = 0.12) -> float:
+    """How deep (m) the floor hose (beyond ``clear_arc`` of every bearing) enters a robot."""
+    arc = np.arange(GEOM.n_nodes) * GEOM.segment_length_m
+    att = np.array(GEOM.attach_nodes)
+    floor = ~(np.abs(arc[:, None] - arc[att][None, :]) <= clear_arc + 1e-9).any(axis=1)
+    deepest = -np.inf
+    for x, y, th in state.robots:
+        rel = state.hose[floor] - [x, y]
+        fwd = rel[:, 0] * np.cos(th) + rel[:, 1] * np.sin(th)
+        lat = rel[:, 1] * np.cos(th) - rel[:, 0] * np.sin(th)
+        depth = np.minimum(GEOM.robot_length_m / 2 - abs(fwd), GEOM.robot_width_m / 2 - abs(lat))
+        deepest = max(deepest, depth.max())
+    return deepest
+
+
+@pytest.mark.parametrize("contact", [True, False])
+def test_a_robot_pushes_the_hose_ahead_instead_of_driving_over_it(contact):
+    """Start 0's rear robot drives 4 s into its own slack while the others wait."""
+    state = random_start(0)
+    assert _deepest_in_a_footprint(state) < 0  # the task's starts keep the hose clear
+    sim = HoseSimulator(state, PhysicsParams(robot_hose_contact=contact), random_state=0)
+    deepest = -np.inf
+    for _ in range(40):
+        state = sim.step(np.array([[0.0, 0.0], [0.0, 0.0], [0.08, 0.0]]), 20)
+        deepest = max(deepest, _deepest_in_a_footprint(state))
+    assert state.robots[2, 0] > random_start(0).robots[2, 0] + 0.2  # it did drive
+    if contact:
+        assert deepest < 1e-3  # the body pushed the cable (length projection: < 1 mm back)
+        assert max_hose_strain(state.hose, GEOM) < 1e-4
+    else:
+        assert deepest > 0.03  # the model without contact lets the cable pass under the robot
+
+
+def test_default_bending_stiffness_is_the_docstrings_estimate():
+    """EI of a 1 cm PVC mains cable (PhysicsParams docstring): PVC sheath + slipping strands."""
+    r = GEOM.hose_diameter_m / 2
+    i_pvc = np.pi * r**4 / 4 - 2e-11  # less the three 2.5 mm^2 cores
+    ei_cu = 150 * 117e9 * np.pi * 0.25e-3**4 / 64  # 150 wires of 0.25 mm bending alone
+    estimate = 15e6 * i_pvc + ei_cu  # plasticised PVC, E = 15 MPa
+    assert PhysicsParams().hose_bending_stiffness == pytest.approx(estimate, rel=0.05)
+    with pytest.raises(ConfigError, match="robot_hose_contact"):
+        PhysicsParams(robot_hose_contact=1)

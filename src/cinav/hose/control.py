@@ -114,6 +114,27 @@ class ControlParams:
     frame_period_s : float
         Camera frame period (10 Hz), the controller's clock when ``Controller.step`` gets no
         time.
+    fast_min_chord : float
+        cinav's addition to step 3(a)i, not the thesis's (0 turns it off): a follower goes
+        *fast* only when the floor distance ``d_r`` between it and the robot ahead (from the
+        perceived robot positions through the camera's homography) is at least this fraction
+        of the hose between them (``segment_length_m``); below it the segment cannot be
+        stretched, whatever eq. 4.2 says, and the follower *cruises* (the rule's in-between
+        case). Eq. 4.2 measures the hose's largest distance from the line through the robots,
+        so it misses hose folded along that line (a hairpin next to a bearing, a fold that
+        perception cuts off with the robot's box) and reads such a slack segment as
+        stretched; the fast follower then drives into the slack and a loop forms. The thesis
+        itself names the robots' distance as the hose's state measure where perspective allows
+        ("Having a perfectly zenithal camera ... the state of the hose could be easily
+        estimated by measuring the distance between the robots", 4.3.3); the floor positions
+        undo the perspective. Over simulated 1 m segments a true ``c <= 0.15`` had
+        ``d_r >= 0.93`` m, so 0.85 lets every stretched segment pass. Default 0 (off, the
+        thesis's rule): with the robots pushing the cable (``PhysicsParams.robot_hose_contact``)
+        such hairpins hardly form and 0.85 measured no gain (40 starts, seed 0: 35 vs 36
+        reached the goal with no loop, with vs without).
+    segment_length_m : float
+        Hose length between two consecutive robots (the thesis's 2 m hose, the middle robot at
+        its middle: 1 m).
     """
 
     stretched_max: float = 0.15
@@ -130,6 +151,8 @@ class ControlParams:
     heading_deadband_deg: float = 3.0
     refresh_frames: int = 10
     frame_period_s: float = 0.1
+    fast_min_chord: float = 0.0
+    segment_length_m: float = 1.0
 
     def __post_init__(self) -> None:
         lo = _real("stretched_max", self.stretched_max)
@@ -159,6 +182,9 @@ class ControlParams:
         _int("refresh_frames", self.refresh_frames)
         if _real("frame_period_s", self.frame_period_s) == 0.0:
             raise ConfigError("frame_period_s: expected a period > 0 s, got 0")
+        _real("fast_min_chord", self.fast_min_chord, high=1.0)
+        if _real("segment_length_m", self.segment_length_m) == 0.0:
+            raise ConfigError("segment_length_m: expected a length > 0 m, got 0")
 
     def speed(self, level: str) -> float:
         """Forward speed (m/s) of a speed level."""
@@ -325,12 +351,14 @@ class Controller:
         """Radio id (1-based) of zero-based robot ``robot``."""
         return robot + 1
 
-    def _follower_level(self, i: int, c: float) -> tuple[str, str]:
+    def _follower_level(self, i: int, c: float, chord: float) -> tuple[str, str]:
         p = self.params
         if not math.isnan(c):
             self._seen[i] = True
             self._unseen[i] = 0
             level = follower_speed(c, p)
+            if level == "fast" and chord < p.fast_min_chord * p.segment_length_m:
+                level = "cruise"  # slack folded along the robots' line (fast_min_chord)
             return level, STATE_LABELS[level]
         self._unseen[i] += 1
         if not self._seen[i] or p.unseen == "stop":
@@ -346,6 +374,8 @@ class Controller:
         curvatures: np.ndarray,
         leader_heading: float,
         t: float | None = None,
+        *,
+        chords: np.ndarray | None = None,
     ) -> list[tuple[int, str, str]]:
         """One pass of Algorithm 4.2; return the commands to send this frame.
 
@@ -359,6 +389,10 @@ class Controller:
             heading (steps 3(b)-(c)); NaN: no heading update this frame.
         t : float, optional
             Time (s) for the hand; default ``frame * frame_period_s``.
+        chords : array_like, shape (n_robots - 1,), optional
+            ``chords[i - 1]``: floor distance ``d_r`` (m) between follower ``i`` and the robot
+            ahead, for ``params.fast_min_chord``; NaN or None: unknown, no check (the thesis's
+            rule alone).
 
         Returns
         -------
@@ -385,13 +419,25 @@ class Controller:
             raise InputError(
                 f"leader_heading: expected finite radians or NaN, got {leader_heading}"
             )
+        if chords is None:
+            d = np.full(self.n_robots - 1, np.nan)
+        else:
+            try:
+                d = np.asarray(chords, dtype=float).reshape(-1)
+            except (TypeError, ValueError):
+                raise InputError(f"chords: expected an array of floats, got {chords!r}") from None
+            if d.shape != (self.n_robots - 1,) or (d < 0).any():
+                raise InputError(
+                    f"chords: expected shape ({self.n_robots - 1},) of distances >= 0 m or NaN, "
+                    f"got {d}"
+                )
         t_now = self.frame * p.frame_period_s if t is None else float(t)
 
         self.curvatures = c.copy()
         levels = [p.leader_speed]
         states = [STATE_LABELS[p.leader_speed]]
         for i in range(1, self.n_robots):
-            level, state = self._follower_level(i, float(c[i - 1]))
+            level, state = self._follower_level(i, float(c[i - 1]), float(d[i - 1]))
             levels.append(level)
             states.append(state)
         targets: list[float | None] = [self.hand.heading(t_now)]

@@ -16,7 +16,18 @@ Decisions where the thesis is silent:
 
 * The controller gets the *image* curvatures: the thesis computes eq. 4.2 on the image
   ("``d_h`` ... distance in pixels", 4.3.3) and its thresholds 0.15 / 0.30 are image values.
-  The floor curvatures are kept and reported beside them.
+  The floor curvatures are kept and reported beside them. It also gets the floor distances
+  of the perceived robots (centroids through the homography of the plane at half their
+  height) for cinav's optional check on *fast* (``ControlParams.fast_min_chord``, off by
+  default: e.g. 0.85, no *fast* for a follower closer than 0.85 m to the robot ahead on the
+  1 m of hose between them).
+* Starts: each random start is left to come to rest with the robots braked before the
+  episode (``settle_s``, :func:`cinav.hose.task.settle`): a real cable lies only in shapes
+  its floor friction holds, and the stiff 1 cm cable drawn into a tight fold otherwise
+  springs across itself within the first half second.
+* Loops: the hose crossing itself at a frame (``loops``, any two non-adjacent segments) is
+  split into folds at a bearing, crossings under a robot's body and crossings on the open
+  floor (``loops_away_from_bearings``, ``loops_on_floor``, ``loop_frames``).
 * The firmware runs at ``firmware_period_s`` (50 Hz): it reads the bytes that have arrived on
   the channel by then, its compass, and sets the wheel servos; the physics runs at ``dt``
   between two firmware ticks.
@@ -121,6 +132,11 @@ class EpisodeConfig:
     perception_params : PerceptionParams, optional
     start_limits : tuple of (name, value)
         Overrides of :class:`cinav.hose.task.StartLimits`.
+    settle_s : float
+        Each random start is first left to come to rest in the default physics, robots braked,
+        for up to this long, and redrawn unless it then still meets the restrictions
+        (:func:`cinav.hose.task.settle`; a real cable lies only in shapes its floor friction
+        holds); 0: the drawn shapes as they are.
     """
 
     dt: float = 0.005
@@ -141,6 +157,7 @@ class EpisodeConfig:
     physics_params: PhysicsParams | None = None
     perception_params: PerceptionParams | None = None
     start_limits: tuple[tuple[str, Any], ...] = ()
+    settle_s: float = 2.0
 
     def __post_init__(self) -> None:
         dt = _real("dt", self.dt, low=1e-4, high=0.05)
@@ -160,6 +177,7 @@ class EpisodeConfig:
         _real("loss", self.loss, high=1.0)
         _real("corruption", self.corruption, high=1.0)
         _real("latency_s", self.latency_s, high=10.0)
+        _real("settle_s", self.settle_s, high=60.0)
         if _real("record_every_s", self.record_every_s) <= 0:
             raise ConfigError(f"record_every_s: expected a number > 0, got {self.record_every_s}")
         if not isinstance(self.control, ControlParams):
@@ -250,6 +268,13 @@ class EpisodeResult:
         (both segments within ``_KINK_SEGMENTS`` segments of the same robot's node: the hose
         folding under a robot, which the free-rotating bearing allows, rather than a loop
         on the floor).
+    loops_on_floor : bool
+        Whether, at some frame, a crossing is neither such a bearing fold nor under a robot
+        (the crossing point inside a robot's footprint: the hose passing under the body, which
+        the physics without robot–hose contact allows): a loop lying on the open floor.
+    loop_frames : dict
+        Frames with a crossing (``'any'``), with only bearing folds (``'bearing_folds_only'``)
+        and with a crossing on the open floor (``'on_floor'``).
     timings_ms : dict
         Mean milliseconds per frame of each stage (and ``evaluation``).
     start, end : dict
@@ -281,6 +306,8 @@ class EpisodeResult:
     metrics: dict[str, Any]
     loops: bool
     loops_away_from_bearings: bool
+    loops_on_floor: bool
+    loop_frames: dict[str, int]
     timings_ms: dict[str, float]
     start: dict[str, Any]
     end: dict[str, Any]
@@ -321,15 +348,64 @@ def _segments_meet(p1, p2, q1, q2) -> np.ndarray:
     return (d1 * d2 <= 0) & (d3 * d4 <= 0)
 
 
-def _kink_only(state) -> bool:
-    """Whether every crossing of the hose is a fold at one robot's bearing (see above)."""
-    pairs = _crossing_pairs(np.asarray(state.hose, dtype=float))
-    nodes = state.geometry.attach_nodes
+def _crossing_kinds(state) -> tuple[bool, bool]:
+    """Whether the hose crosses itself only in folds at bearings, and whether on the open floor.
+
+    A crossing ``(j, k)`` is a *bearing fold* when both segments lie within ``_KINK_SEGMENTS``
+    segments of the same robot's node, *under a robot* when the crossing point lies inside a
+    robot's footprint, and *on the floor* otherwise. Returns ``(all folds, any on floor)``;
+    ``(False, False)`` without a crossing.
+    """
+    hose = np.asarray(state.hose, dtype=float)
+    pairs = _crossing_pairs(hose)
+    if not pairs:
+        return False, False
+    geom = state.geometry
+    nodes = geom.attach_nodes
 
     def near(seg: int, node: int) -> bool:
         return node - _KINK_SEGMENTS <= seg < node + _KINK_SEGMENTS
 
-    return bool(pairs) and all(any(near(j, n) and near(k, n) for n in nodes) for j, k in pairs)
+    folds = [any(near(j, n) and near(k, n) for n in nodes) for j, k in pairs]
+    robots = np.asarray(state.robots, dtype=float)
+    c, s = np.cos(robots[:, 2]), np.sin(robots[:, 2])
+    on_floor = False
+    for (j, k), fold in zip(pairs, folds, strict=True):
+        if fold:
+            continue
+        p = _intersection(hose[j], hose[j + 1], hose[k], hose[k + 1])
+        rel = p - robots[:, :2]
+        fwd = rel[:, 0] * c + rel[:, 1] * s
+        lat = rel[:, 1] * c - rel[:, 0] * s
+        under = (np.abs(fwd) <= geom.robot_length_m / 2) & (np.abs(lat) <= geom.robot_width_m / 2)
+        if not under.any():
+            on_floor = True
+            break
+    return all(folds), on_floor
+
+
+def _intersection(p1, p2, q1, q2) -> np.ndarray:
+    """A point common to the closed segments p1-p2 and q1-q2 (known to meet)."""
+    r, d = p2 - p1, q2 - q1
+    den = r[0] * d[1] - r[1] * d[0]
+    if abs(den) < 1e-15:  # collinear overlap: an end point of one inside the other
+        return 0.5 * (p1 + p2) if np.allclose(p1, p2) else q1
+    t = ((q1[0] - p1[0]) * d[1] - (q1[1] - p1[1]) * d[0]) / den
+    return p1 + min(max(t, 0.0), 1.0) * r
+
+
+def _floor_chords(centroids: np.ndarray, cam: OverheadCamera, z: float) -> np.ndarray:
+    """Floor distances ``d_r`` (m) of the perceived robot pairs (0-1, 1-2); NaN if unseen.
+
+    The centroids are mapped through the homography of the plane at half the robots' height
+    (where perception takes them, :class:`~cinav.hose.perception.PerceptionParams`).
+    """
+    cents = np.asarray(centroids, dtype=float)
+    ok = np.isfinite(cents).all(axis=1)
+    xy = np.full((len(cents), 2), np.nan)
+    if ok.any():
+        xy[ok] = cam.image_to_floor(cents[ok], z=z)
+    return np.hypot(*(xy[:-1] - xy[1:]).T)
 
 
 def _seed_repr(seed: Any) -> Any:
@@ -414,10 +490,10 @@ def run_episode(config: EpisodeConfig | None = None, seed: Any = 0) -> EpisodeRe
 
 
 def _loop(cfg, seed, sim_cls, render_fn, s_start, s_sim, s_chan, s_render) -> EpisodeResult:
-    start = random_start(s_start, **dict(cfg.start_limits))
     pparams = PhysicsParams(
         **{**(asdict(cfg.physics_params) if cfg.physics_params else {}), "dt": cfg.dt}
     )
+    start = random_start(s_start, settle_s=cfg.settle_s, physics=pparams, **dict(cfg.start_limits))
     sim = sim_cls(start, pparams, random_state=s_sim)
     cam = OverheadCamera()
     render_rng = np.random.default_rng(s_render)
@@ -428,6 +504,7 @@ def _loop(cfg, seed, sim_cls, render_fn, s_start, s_sim, s_chan, s_render) -> Ep
     channel = Channel(cfg.loss, cfg.corruption, cfg.latency_s, random_state=s_chan)
     firmware = [RobotFirmware(Controller.radio_id(r), cfg.control, check=check) for r in range(3)]
     metrics = EpisodeMetrics()
+    robot_z = (cfg.perception_params or PerceptionParams()).robot_height_m / 2.0
 
     max_frames = math.ceil(cfg.time_limit_s * cfg.camera_hz - 1e-9)
     record_every = max(1, round(cfg.record_every_s * cfg.camera_hz))
@@ -439,10 +516,10 @@ def _loop(cfg, seed, sim_cls, render_fn, s_start, s_sim, s_chan, s_render) -> Ep
     moving = [False, False]
     trace: dict[str, list] = {
         "t": [], "leader_x": [], "curvature": [], "curvature_true": [], "curvature_floor": [],
-        "levels": [],
+        "levels": [], "chords": [],
     }  # fmt: skip
     recorded: list[tuple[float, np.ndarray]] = []
-    loop_frames = kink_frames = 0
+    loop_frames = kink_frames = floor_frames = 0
     previous = None
     end_reason = "time_limit"
     time_to_goal = None
@@ -456,8 +533,10 @@ def _loop(cfg, seed, sim_cls, render_fn, s_start, s_sim, s_chan, s_render) -> Ep
         before = metrics.states_with_crossings
         metrics.update(state)
         if metrics.states_with_crossings > before:
+            folds_only, floor_crossing = _crossing_kinds(state)
             loop_frames += 1
-            kink_frames += _kink_only(state)
+            kink_frames += folds_only
+            floor_frames += floor_crossing
         stage["evaluation"] += clock() - t0
         if goal_reached(state, cfg.goal_x):
             end_reason, time_to_goal = "goal", t
@@ -483,7 +562,10 @@ def _loop(cfg, seed, sim_cls, render_fn, s_start, s_sim, s_chan, s_render) -> Ep
         stage["evaluation"] += t3 - t2
 
         t0 = clock()
-        for rid, command, params in controller.step(perc.curvature, sim.compass(0), t):
+        chords = _floor_chords(perc.centroids, cam, robot_z)
+        for rid, command, params in controller.step(
+            perc.curvature, sim.compass(0), t, chords=chords
+        ):
             tx.send(rid, command, params)
         for packet in tx.next_packets():
             channel.transmit(packet, t)
@@ -502,6 +584,7 @@ def _loop(cfg, seed, sim_cls, render_fn, s_start, s_sim, s_chan, s_render) -> Ep
         trace["curvature_true"].append(c_true.tolist())
         trace["curvature_floor"].append(perc.curvature_floor.tolist())
         trace["levels"].append(list(controller.levels))
+        trace["chords"].append(chords.tolist())
         if cfg.record_frames and frame % record_every == 0:
             recorded.append((t, render_overlay(image, perc, list(controller.states))))
         stage["evaluation"] += clock() - t0
@@ -551,6 +634,12 @@ def _loop(cfg, seed, sim_cls, render_fn, s_start, s_sim, s_chan, s_render) -> Ep
         metrics=summary,
         loops=bool(summary["max_self_crossings"] > 0),
         loops_away_from_bearings=loop_frames > kink_frames,
+        loops_on_floor=floor_frames > 0,
+        loop_frames={
+            "any": loop_frames,
+            "bearing_folds_only": kink_frames,
+            "on_floor": floor_frames,
+        },
         timings_ms={k: 1000.0 * v / max(frames, 1) for k, v in stage.items()},
         start={"robots": start.robots.tolist(), "hose": start.hose.tolist()},
         end={"robots": state.robots.tolist(), "hose": state.hose.tolist()},
@@ -595,7 +684,9 @@ def run_episodes(
     -------
     dict
         ``episodes``, ``goal_reached_rate``, ``loops`` (episodes whose hose crossed itself),
-        ``goal_without_loop_rate``, ``curvature_error_mean`` (mean of the episodes' means),
+        ``goal_without_loop_rate``, ``loops_away_from_bearings`` and ``loops_on_floor``
+        (episodes with such crossings, :class:`EpisodeResult`), ``goal_without_floor_loop_rate``,
+        ``curvature_error_mean`` (mean of the episodes' means),
         ``curvature_error_max``, ``detection_rate``, ``realtime_factor`` (total simulated time
         over total loop wall time), ``time_to_goal_mean_s``, ``stops_mean``, mean per-stage
         timings, ``config`` and the per-episode records under ``records``.
@@ -625,6 +716,12 @@ def run_episodes(
         "goal_reached_rate": sum(r.goal_reached for r in results) / len(results),
         "loops": sum(r.loops for r in results),
         "goal_without_loop_rate": sum(r.goal_reached and not r.loops for r in results)
+        / len(results),
+        "loops_away_from_bearings": sum(r.loops_away_from_bearings for r in results),
+        "loops_on_floor": sum(r.loops_on_floor for r in results),
+        "goal_without_floor_loop_rate": sum(
+            r.goal_reached and not r.loops_on_floor for r in results
+        )
         / len(results),
         "curvature_error_mean": _nanmean([r.curvature_error_mean for r in results]),
         "curvature_error_max": float(np.nanmax([r.curvature_error_max for r in results]))

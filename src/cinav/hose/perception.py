@@ -2,14 +2,18 @@
 
 One RGB frame of the overhead camera in, the robots' boxes and the hose segments between them
 out (thesis 4.3.2). Robots: a specular-free (SF) image (eq. 4.1) in a region of interest around
-each previous box, the regions of highest B in it. Hose: dark pixels of the original frame,
-labelled, small regions and regions not joining two robot boxes dropped, skeletonised. Segment
-``S_i`` (i = 1, 2) joins robots ``i−1`` and ``i`` (zero-based, :mod:`cinav.hose.state`).
+each previous box, the regions of highest B in it, grown by hue over the box's less lit sides.
+Hose: dark pixels of the original frame, labelled, small regions and regions not joining two
+robot boxes dropped, skeletonised, forks into the hose's own shadow pruned. Segment ``S_i``
+(i = 1, 2) joins robots ``i−1`` and ``i`` (zero-based, :mod:`cinav.hose.state`).
 
 No threshold is an absolute grey level or pixel count tuned to one renderer: grey-level
-thresholds come from the frame itself (Otsu, medians and quantiles of the region searched), size
-rules are fractions of the robot's expected size in pixels from the camera model
-(:meth:`OverheadCamera.expected_robot_size_px`). :class:`PerceptionParams` documents each rule.
+thresholds come from the frame itself (Otsu, medians and quantiles of the region searched, the
+sensor noise estimated from it), size rules are fractions of the robot's expected size in pixels
+from the camera model (:meth:`OverheadCamera.expected_robot_size_px`). The same rules read both
+renderers of the rig (:func:`cinav.hose.camera.render` and MuJoCo's,
+:func:`cinav.hose.mujoco_backend.render_mujoco`, whose overhead lamp leaves the boxes' sides dark
+and casts sharp hose shadows). :class:`PerceptionParams` documents each rule.
 """
 
 from __future__ import annotations
@@ -53,11 +57,14 @@ class PerceptionParams:
     robot_threshold : float
         Step 2(c): robot pixels are those with SF-B above ``background + robot_threshold ·
         (level − background)``, the background being the ROI's median SF-B.
-    robot_grow_threshold : float
-        Step 2(c), hysteresis: the regions above ``robot_threshold`` grow into the pixels
-        connected to them above ``background + robot_grow_threshold · (level − background)``:
-        a box's sides, less lit than its roof, belong to the robot's region (its centroid is
-        then the projection of the box's centre). Equal to ``robot_threshold``: no growth.
+    robot_grow_noise : float
+        Step 2(c), growth by hue: the regions above ``robot_threshold`` grow into the pixels
+        connected to them whose blue margin ``B − max(R, G)`` exceeds the ROI's median margin by
+        ``robot_grow_noise`` times the sensor noise (estimated from the ROI itself, from the
+        differences of neighbouring pixels). The box's sides are far less lit than its roof
+        under an overhead lamp but keep its hue, so the region is the whole silhouette, centrally
+        symmetric about the projection of the box's centre; the floor (white or yellowish), the
+        shadows on it, the hose and the grey caster are not blue. ``0``: no growth.
     min_blue_contrast : float
         Step 2(c): a ROI holds no robot when its highest SF-B level exceeds its background by
         less than this (grey levels of 255; 8 is 3 % of the range, well above sensor noise,
@@ -76,11 +83,26 @@ class PerceptionParams:
         threshold on the relative darkness, and by at least ``min_hose_contrast`` (so that tile
         grout and noise are never "hose" when no hose is in view).
     robot_exclusion : float
-        Step 3: pixels within ``robot_exclusion · s`` of a robot region are not hose (the blue
-        box is darker than the floor at its edges); a hose region "connects" a robot when it
-        reaches within ``2 · robot_exclusion · s`` of it.
+        Step 3: pixels within ``robot_exclusion · s`` (at least 1 px) of a robot region are not
+        hose (the rim of the box, mixed with the floor, is darker than the floor; the region
+        grown by hue covers the box's dark sides, so the rim is about a pixel).
+    robot_touch : float
+        Step 3(b): a hose region "connects" a robot when it reaches within ``robot_touch · s`` of
+        its region (the hose can fade where it crosses the box's own shadow).
     min_segment_px : float
         Step 3(b): skeleton regions with fewer than ``min_segment_px · s`` pixels are dropped.
+        A region that touches one robot only is a piece of hose cut off where the hose passes
+        close by or under that robot's box: it is added to that robot's segment (at the middle
+        robot, to the segment whose region comes nearest).
+    fork_length : float
+        Step 3(b), after thinning: where two or more end branches shorter than
+        ``fork_length · s`` meet at one junction, all but the darkest are dropped. Under a sharp
+        lamp the hose climbing onto a caster casts its shadow a few pixels beside it, dark
+        enough to be segmented with it: the skeleton forks into a "<" at the robot and the
+        fork's tip would set eq. 4.2's maximum distance. The shadowed floor is less dark than
+        the hose. The region's pixels nearest to a dropped branch (the shadow) are then left
+        out and the region thinned again, so that the junction does not lean towards the
+        shadow. ``0``: no pruning.
     hose_segment_m : float
         Length of hose between two robots (half the 2 m hose, 4.2.1): the hose is searched
         within half of it (in pixels, with 50 % allowance for the perspective) around the
@@ -93,15 +115,17 @@ class PerceptionParams:
     roi_margin: float = 1.0
     robot_level_fraction: float = 0.5
     robot_threshold: float = 0.4
-    robot_grow_threshold: float = 0.2
+    robot_grow_noise: float = 3.0
     min_blue_contrast: float = 8.0
     min_robot_area: float = 0.25
     max_robot_area: float = 4.0
     robot_height_m: float = HoseGeometry().robot_height_m
     hose_kernel: float = 0.3
     min_hose_contrast: float = 0.2
-    robot_exclusion: float = 0.08
+    robot_exclusion: float = 0.04
+    robot_touch: float = 0.4
     min_segment_px: float = 1.0
+    fork_length: float = 0.4
     hose_segment_m: float = 1.0
     floor_exclusion_m: float = 0.13
 
@@ -114,16 +138,16 @@ class PerceptionParams:
             "hose_segment_m",
             "robot_height_m",
             "robot_exclusion",
+            "robot_touch",
         )
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ConfigError(f"{name}: expected > 0, got {getattr(self, name)}")
         if not 0 < self.robot_level_fraction < 1:
             raise ConfigError("robot_level_fraction: expected a value in (0, 1)")
-        if not 0 < self.robot_grow_threshold <= self.robot_threshold:
-            raise ConfigError(
-                "robot_grow_threshold: expected 0 < robot_grow_threshold <= robot_threshold"
-            )
+        for name in ("robot_grow_noise", "fork_length"):
+            if not getattr(self, name) >= 0:
+                raise ConfigError(f"{name}: expected >= 0, got {getattr(self, name)}")
         if not 0 < self.min_robot_area < self.max_robot_area:
             raise ConfigError("min_robot_area, max_robot_area: expected 0 < min < max")
         if not self.floor_exclusion_m >= 0 or not self.min_blue_contrast >= 0:
@@ -222,7 +246,14 @@ def specular_free(rgb: np.ndarray) -> np.ndarray:
 def _blue_regions(image, roi, n_expected, area_px, par):
     """Candidate robot regions in a ROI: (area, centroid, box, contour) in image pixels."""
     u0, v0, u1, v1 = roi
-    sf_b = np.ascontiguousarray(specular_free(np.ascontiguousarray(image[v0:v1, u0:u1]))[..., 2])
+    r, g, b = cv2.split(np.ascontiguousarray(image[v0:v1, u0:u1]))
+    # SF-B (eq. 4.1): HSV keeps hue and saturation, V becomes max − min, so every channel is
+    # scaled by (max − min) / max: the B channel of specular_free without its 8-bit hue rounding.
+    mx = cv2.max(cv2.max(r, g), b)
+    chroma = cv2.subtract(mx, cv2.min(cv2.min(r, g), b))
+    sf_b = cv2.divide(b, mx, scale=1.0, dtype=cv2.CV_32F)
+    sf_b = cv2.multiply(sf_b, chroma, dtype=cv2.CV_32F)
+    sf_b = cv2.convertScaleAbs(sf_b)  # rounds to uint8
     roi_area = sf_b.size
     # Quantiles of a uint8 image from its histogram (exact, and faster than sorting).
     cdf = np.cumsum(cv2.calcHist([sf_b], [0], None, [256], [0, 256]).ravel()) / roi_area
@@ -232,15 +263,28 @@ def _blue_regions(image, roi, n_expected, area_px, par):
     if level - background < par.min_blue_contrast:  # nothing blue stands out in this ROI
         return []
     thr = background + par.robot_threshold * (level - background)
-    mask = (sf_b > thr).astype(np.uint8)
-    if par.robot_grow_threshold < par.robot_threshold:
-        # Hysteresis: grow the high-B regions into the connected, less lit blue (the sides).
-        low = background + par.robot_grow_threshold * (level - background)
-        n, lab = cv2.connectedComponents((sf_b > low).astype(np.uint8), connectivity=8)
-        seeded = np.zeros(n, bool)
-        seeded[lab[mask > 0]] = True
-        seeded[0] = False
-        mask = seeded[lab].astype(np.uint8)
+    _, mask = cv2.threshold(sf_b, thr, 1, cv2.THRESH_BINARY)
+    if par.robot_grow_noise > 0:
+        # Growth by hue: the regions above ``thr`` grow into the connected pixels whose B exceeds
+        # both R and G by more than the sensor noise (the box's dark sides are still blue; the
+        # floor, its shadows, the hose and the caster are not).
+        # Only around the regions above ``thr`` (a box's sides reach less than a robot's size
+        # beyond its roof): the whole frame costs several milliseconds.
+        pad = int(np.ceil(np.sqrt(area_px)))
+        x, y, bw, bh = cv2.boundingRect(mask)
+        x0, y0 = max(x - pad, 0), max(y - pad, 0)
+        x1, y1 = min(x + bw + pad, mask.shape[1]), min(y + bh + pad, mask.shape[0])
+        bb = b[y0:y1, x0:x1]
+        beta = cv2.subtract(bb, cv2.max(r[y0:y1, x0:x1], g[y0:y1, x0:x1]))
+        bcdf = np.cumsum(cv2.calcHist([beta], [0], None, [256], [0, 256]).ravel()) / beta.size
+        low = float(np.searchsorted(bcdf, 0.5)) + par.robot_grow_noise * _noise_sigma(bb)
+        _, grow = cv2.threshold(beta, low, 1, cv2.THRESH_BINARY)
+        seed = mask[y0:y1, x0:x1]
+        n, lab = cv2.connectedComponents(cv2.bitwise_or(grow, seed), None, 8)
+        seeded = np.zeros(n, np.uint8)
+        seeded[lab[seed > 0]] = 1
+        seeded[0] = 0
+        mask[y0:y1, x0:x1] = seeded[lab]
     # Close the gaps the hose and the caster cut into the roof (narrower than hose_kernel · s).
     k = max(3, round(par.hose_kernel * np.sqrt(area_px)) | 1)
     mask = cv2.morphologyEx(
@@ -260,6 +304,25 @@ def _blue_regions(image, roi, n_expected, area_px, par):
         box = np.array([x + u0, y + v0, x + u0 + w - 1, y + v0 + h - 1], dtype=float)
         out.append((area, np.array([cu, cv_]), box, c + np.array([u0, v0])))
     return out
+
+
+def _noise_sigma(channel: np.ndarray) -> float:
+    """Sensor noise (grey levels) of one channel: robust spread of neighbouring differences.
+
+    The median absolute difference of horizontal neighbours is ``0.674 · √2 σ`` for Gaussian
+    noise on a smooth background (edges are a small minority of a ROI); read from the histogram
+    with linear interpolation inside the median's bin (the differences are integers).
+    """
+    if channel.shape[1] < 2:
+        return 0.0
+    diff = cv2.absdiff(channel[:, 1:], channel[:, :-1])
+    hist = cv2.calcHist([diff], [0], None, [256], [0, 256]).ravel()
+    cdf = np.cumsum(hist) / max(diff.size, 1)
+    k = int(np.searchsorted(cdf, 0.5))
+    below = cdf[k - 1] if k > 0 else 0.0
+    # Bin k holds the values in [k - 0.5, k + 0.5) once rounding is undone.
+    med = k - 0.5 + (0.5 - below) / max(cdf[k] - below, 1e-12) if k > 0 else 0.5 * 0.5 / cdf[0]
+    return float(med / (0.674 * np.sqrt(2.0)))
 
 
 def _grow(box, margin, w, h):
@@ -354,7 +417,8 @@ def _hose_segments(image, contours, boxes, par, side, px_per_m):
     # ``zones`` holds bit j where robot j's region grown by ``2 excl + 1`` px lies (touching).
     excl = max(1, round(par.robot_exclusion * side))
     zones = np.zeros_like(mask)
-    pad = 2 * excl + 3
+    touch = max(excl + 1, round(par.robot_touch * side))
+    pad = touch + 2
     for j, c in enumerate(contours):
         if c is None:
             continue
@@ -367,12 +431,14 @@ def _hose_segments(image, contours, boxes, par, side, px_per_m):
         rm = np.zeros((y1 - y0, x1 - x0), np.uint8)
         cv2.drawContours(rm, [c - lo - [x0, y0]], -1, 1, thickness=-1)
         inner = cv2.dilate(rm, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * excl + 1,) * 2))
-        outer = cv2.dilate(rm, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (4 * excl + 3,) * 2))
+        outer = cv2.dilate(rm, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * touch + 1,) * 2))
         mask[y0:y1, x0:x1][inner > 0] = 0
         zones[y0:y1, x0:x1] |= (outer > 0).astype(np.uint8) << j
     n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     segments = [None, None]
     best_size = [0, 0]
+    main = [0, 0]  # the label of each segment's component
+    pieces = []  # (label, robot, skeleton pixels) of components touching one robot only
     for lab in range(1, n):
         x, y, bw, bh, area = stats[lab]
         if area < par.min_segment_px * side:
@@ -381,11 +447,29 @@ def _hose_segments(image, contours, boxes, par, side, px_per_m):
         bits = int(np.bitwise_or.reduce(zones[y : y + bh, x : x + bw][sub]))
         touches = [bool(bits >> j & 1) for j in range(3)]
         wanted = [s for s in range(2) if touches[s] and touches[s + 1] and area > best_size[s]]
-        if not wanted:
+        if not wanted and sum(touches) != 1:
             continue
         skel = skeletonize(np.pad(sub, 1))
+        dk = np.pad(rel[y : y + bh, x : x + bw], 1)
+        if par.fork_length > 0:
+            before = skel.copy()
+            if _prune_forks(skel, dk, par.fork_length * side):
+                # The shadow's pixels (those nearest to a dropped branch) leave the region,
+                # which is thinned again: the junction no longer leans towards the shadow.
+                dropped = before & ~skel
+                _, near = cv2.distanceTransformWithLabels(
+                    (~before).astype(np.uint8), cv2.DIST_L2, 3, labelType=cv2.DIST_LABEL_PIXEL
+                )
+                lab_dropped = np.zeros(near.max() + 1, bool)
+                lab_dropped[near[dropped]] = True
+                region = np.pad(sub, 1) & ~lab_dropped[near]
+                skel = skeletonize(region)
+                _prune_forks(skel, dk, par.fork_length * side)
         vv, uu = np.nonzero(skel)
         pix = np.column_stack([uu + x - 1 + lo[0], vv + y - 1 + lo[1]]).astype(int)
+        if sum(touches) == 1:
+            pieces.append((lab, touches.index(True), pix))
+            continue
         for s in wanted:
             if sum(touches) > 2:
                 # The two segments touch each other (a fold, a crossing): keep the skeleton's
@@ -400,7 +484,100 @@ def _hose_segments(image, contours, boxes, par, side, px_per_m):
                 continue
             segments[s] = seg
             best_size[s] = area
+            main[s] = lab
+    # Where the hose passes close by a robot (or under its silhouette, hidden by the box), the
+    # robot's exclusion zone cuts it: the piece beyond the cut touches that robot only. A piece
+    # at an end robot (0 or 2) belongs to that robot's one segment; at the middle robot, to the
+    # segment whose component comes nearest to it.
+    for _, j, pix in pieces:
+        cands = [s for s in (j - 1, j) if 0 <= s < 2 and segments[s] is not None]
+        if len(cands) == 2:
+            dist = []
+            for s in cands:
+                ys, xs = np.nonzero(labels == main[s])
+                d2 = (xs[:, None] + lo[0] - pix[None, :, 0]) ** 2 + (
+                    ys[:, None] + lo[1] - pix[None, :, 1]
+                ) ** 2
+                dist.append(d2.min())
+            cands = [cands[int(np.argmin(dist))]]
+        if cands:
+            segments[cands[0]] = np.vstack([segments[cands[0]], pix])
     return segments
+
+
+_NEIGHBOURS = np.array([[1, 1, 1], [1, 0, 1], [1, 1, 1]], np.float32)
+
+
+def _prune_forks(skel: np.ndarray, darkness: np.ndarray, max_len: float) -> bool:
+    """Drop, in place, all but the darkest of the short end branches that meet at one junction.
+
+    A skeleton's end branch shorter than ``max_len`` px is a spur. Where two or more spurs meet
+    at one junction the hose forked into a dark neighbour: under a sharp lamp, its own shadow
+    where the hose climbs onto a caster and leaves the floor. The hose is darker than its shadow
+    (relative darkness ``darkness``, same shape as ``skel``): the darkest spur of the fork is
+    kept, the others dropped. A single spur at a junction (the hose's end, a thinning artefact)
+    is kept. Returns whether a spur was dropped.
+    """
+    nb = cv2.filter2D(skel.astype(np.float32), -1, _NEIGHBOURS, borderType=cv2.BORDER_CONSTANT)
+    nb = np.rint(nb).astype(np.int32) * skel
+    ends = np.argwhere(nb == 1)
+    if len(ends) < 2:
+        return False
+    h, w = skel.shape
+    spurs = []  # (junction (v, u), pixels, mean darkness)
+    for v, u in ends:
+        path = [(v, u)]
+        prev = None
+        cur = (v, u)
+        junction = None
+        while len(path) <= max_len:
+            cv_, cu = cur
+            nxt = [
+                (cv_ + dv, cu + du)
+                for dv in (-1, 0, 1)
+                for du in (-1, 0, 1)
+                if (dv or du)
+                and 0 <= cv_ + dv < h
+                and 0 <= cu + du < w
+                and skel[cv_ + dv, cu + du]
+                and (cv_ + dv, cu + du) != prev
+                and (cv_ + dv, cu + du) not in path
+            ]
+            if not nxt:
+                break  # an isolated short piece, not a spur
+            if len(nxt) > 1 or nb[nxt[0]] > 2:
+                junction = nxt[0] if len(nxt) == 1 else cur
+                break
+            prev, cur = cur, nxt[0]
+            path.append(cur)
+        if junction is None:
+            continue
+        if junction == cur:
+            path = path[:-1]
+        if not path:
+            continue
+        pv, pu = np.array(path).T
+        spurs.append((junction, (pv, pu), float(np.mean(darkness[pv, pu]))))
+    used = [False] * len(spurs)
+    pruned = False
+    for i, (ji, _, _) in enumerate(spurs):
+        if used[i]:
+            continue
+        group = [
+            k
+            for k in range(i, len(spurs))
+            if not used[k] and max(abs(spurs[k][0][0] - ji[0]), abs(spurs[k][0][1] - ji[1])) <= 2
+        ]
+        for k in group:
+            used[k] = True
+        if len(group) < 2:
+            continue
+        keep = max(group, key=lambda k: spurs[k][2])
+        for k in group:
+            if k != keep:
+                skel[spurs[k][1]] = False
+                pruned = True
+    return pruned
 
 
 def _geodesic_path(pix: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
@@ -464,12 +641,21 @@ def perceive(
     -----
     Algorithm 4.1 step by step: (1) a ROI per robot, the previous box grown by
     ``roi_margin``; (2) SF image of the ROI (eq. 4.1, :func:`specular_free`), its B channel
-    thresholded between the ROI's background and its highest values, the region closest to the
+    thresholded between the ROI's background and its highest values, grown by hue (B above R
+    and G by more than the noise) over the box's less lit sides, the region closest to the
     previous box kept, its centroid ``p_i``; (3) dark pixels of the original frame (darker than
     their local background, Otsu on the relative darkness), robot regions removed, connected
-    components labelled, small ones and those not touching two robot regions dropped, the rest
-    skeletonised (skimage). Labelling before thinning gives the same components as the thesis's
-    order (thinning keeps connectivity) and thins only the components kept.
+    components labelled, small ones and those not touching two robot regions dropped (pieces cut
+    off beside one robot rejoin its segment), the rest skeletonised (skimage), short forks into
+    the hose's shadow pruned to their darkest branch. Labelling before thinning gives the same
+    components as the thesis's order (thinning keeps connectivity) and thins only the
+    components kept.
+
+    The thesis's Algorithm 4.1 thresholds the SF-B channel alone; under an overhead lamp a
+    box's sides read about half its roof's SF-B, and a threshold at a fraction of the roof's
+    level loses the darkest side, moving the centroid off the box centre's projection by up to
+    3 px (a curvature error up to 0.03). Growing by hue keeps the thesis's intent (the blue
+    regions are the robots) and finds the whole, centrally symmetric silhouette.
 
     Eq. 4.2 is computed on the skeleton pixels and the centroids in the image, and on the floor:
     skeleton pixels through the homography of the plane at the hose's radius, centroids through

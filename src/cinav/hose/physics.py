@@ -34,6 +34,14 @@ projection and a check of the servos' and wheels' force limits (usually one pass
   previous step's set; a freed direction is held again once its motion passes the setpoint). So
   a taut hose drags a robot whose wheels cannot hold it, and stalls one whose wheels can; the
   attachment force is the constraint force the hose puts on the robot's node.
+* The robots' bodies push the cable lying on the floor (``robot_hose_contact``): after each
+  step a hose node inside a robot's footprint (grown by the cable's radius) is moved out across
+  the nearest side, and the segment lengths are projected again with the robots held. The
+  cable within ``bearing_clear_arc_m`` of a bearing rides up to it over the robot and is
+  exempt. Without this a robot drives over its own slack as if the 1 cm cable were not there:
+  the cable then lies under the robot and across itself at the bearing, the crossings the
+  episodes counted as loops at the middle and rear robots. The cable's push on
+  the robot (floor friction of a few nodes, ~0.03 N each) is left out.
 * The compasses read the true heading plus a smooth position-dependent bias field (a sum of a few
   plane waves, a few degrees to ``compass_bias_max_deg``) and small Gaussian noise, all drawn from
   the simulator's seeded generator.
@@ -68,8 +76,23 @@ class PhysicsParams:
     hose_mass_per_m : float
         Linear mass of the 1 cm electric cable (kg/m).
     hose_bending_stiffness : float
-        Bending stiffness ``EI`` of the cable (N m^2); a 1 cm PVC-sheathed cable is of the order
-        of 1e-4 to 1e-3.
+        Bending stiffness ``EI`` of the cable (N m^2). The thesis's hose is "an electrical cable
+        of 1 cm. of diameter" (4.3.1) and gives no stiffness; our estimate, for a flexible
+        three-core mains cable of that diameter (H05VV-F 3G2.5: 1 cm outer diameter, three
+        2.5 mm^2 class-5 cores of ~50 copper wires of 0.25 mm each, about 0.15 kg/m):
+
+        * the PVC insulation and sheath as a solid 1 cm rod less the three cores:
+          ``I = pi r^4 / 4 = 4.9e-10 m^4`` less ``2e-11`` for the cores, times a plasticised
+          PVC's Young's modulus of 8-25 MPa (Shore 80-90 A): ``EI = 3.8e-3 to 1.2e-2``;
+        * the copper, its ~150 wires bending each about its own axis (stranded wires slide on
+          each other): ``150 * 117 GPa * pi (0.25 mm)^4 / 64 = 3.4e-3``;
+        * sum: ``7e-3 to 1.5e-2``, of which we take ``1e-2`` (E = 15 MPa). A rubber sheath
+          (E = 3-8 MPa) would give ``5e-3 to 7e-3``.
+
+        A check one can do with a cable in hand (Peirce's cantilever test): the bending length
+        ``(EI / (rho_l g))^(1/3)`` is 19 cm at 1e-2 N m^2 — a 1 cm cable held out flat droops
+        clearly over 20-30 cm — but 7 cm at the earlier default 5e-4, a shoelace-like cable
+        closer to 5 mm in diameter (``EI`` scales as ``r^4``).
     hose_friction : float
         Coulomb (sliding) friction coefficient hose/floor (dimensionless).
     hose_static_friction : float
@@ -105,11 +128,19 @@ class PhysicsParams:
         Largest allowed segment length error after a step, relative to the segment length.
     projection_max_iter : int
         Newton iterations of one constraint projection at most.
+    robot_hose_contact : bool
+        Whether the robots' bodies push the hose lying on the floor (default; see the module
+        docstring). ``False`` is the model without it, where a robot drives over its hose.
+    bearing_clear_arc_m : float
+        Hose within this arc length of a bearing rides on the robot (up to the bearing on top
+        of it) and is not pushed; the task's ``StartLimits.exempt_arc_m`` is the same 12 cm:
+        from a bearing 10 cm above the floor at the centre of a 15 cm robot the cable reaches
+        the floor beyond the body after about ``hypot(0.075, 0.10) = 0.125`` m.
     """
 
     dt: float = 0.005
     hose_mass_per_m: float = 0.15
-    hose_bending_stiffness: float = 5e-4
+    hose_bending_stiffness: float = 1e-2
     hose_friction: float = 0.35
     hose_static_friction: float = 0.45
     stick_speed: float = 1e-3
@@ -125,10 +156,16 @@ class PhysicsParams:
     compass_noise_deg: float = 0.5
     projection_tol: float = 1e-6
     projection_max_iter: int = 8
+    robot_hose_contact: bool = True
+    bearing_clear_arc_m: float = 0.12
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == "robot_hose_contact":
+                if not isinstance(value, bool):
+                    raise ConfigError(f"robot_hose_contact: expected a bool, got {value!r}")
+                continue
             if f.name == "projection_max_iter":
                 if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
                     raise ConfigError(f"projection_max_iter: expected an int >= 1, got {value!r}")
@@ -144,6 +181,7 @@ class PhysicsParams:
                 "lateral_friction",
                 "compass_bias_max_deg",
                 "compass_noise_deg",
+                "bearing_clear_arc_m",
             )
             v = float(value)
             if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
@@ -281,6 +319,16 @@ class HoseSimulator:
         v[self._attach] = rvel[:, :1] * np.stack([np.cos(self._theta), np.sin(self._theta)], 1)
         self._v = v
         self._force = np.zeros(3)
+        arc = np.arange(n) * self._l
+        near = (
+            np.abs(arc[:, None] - arc[self._attach][None, :]) <= params.bearing_clear_arc_m + 1e-9
+        )
+        self._on_floor = ~near.any(axis=1)  # nodes the robots' bodies push
+        self._half = (
+            0.5 * geom.robot_length_m + 0.5 * geom.hose_diameter_m,
+            0.5 * geom.robot_width_m + 0.5 * geom.hose_diameter_m,
+        )
+        self._w_fixed = self._inverse_masses(np.zeros(3), np.zeros(3), np.zeros(3))
         # active set: -1, 0 or +1 per robot (the sign of the limiting force; 0 = holding)
         self._sat_f = np.zeros(3)
         self._sat_l = np.zeros(3)
@@ -552,6 +600,8 @@ class HoseSimulator:
                 sat_l[bl_i] = 0.0
         self._sat_f, self._sat_l = sat_f, sat_l
 
+        if p.robot_hose_contact:
+            qx, qy = self._contact(qx, qy, theta)
         x_new = np.column_stack([qx, qy])
         self._v = (x_new - x) / dt
         self._x = x_new
@@ -559,6 +609,41 @@ class HoseSimulator:
         self._omega = omega
         self._force = np.sqrt(fx * fx + fy * fy)
         self._t += dt
+
+    def _contact(self, qx, qy, theta, passes: int = 2):
+        """Push the floor hose out of the robots' footprints, then restore the lengths.
+
+        A node inside a robot's footprint (grown by the hose's radius) moves out across the
+        nearest side; the robots are held (the hose's push on them, a few hundredths of a
+        newton of floor friction per node, is left out). The length projection after it may
+        pull a node back in a little; ``passes`` rounds of both, and the next step goes on.
+        """
+        a = self._attach
+        hl, hw = self._half
+        c, s = np.cos(theta), np.sin(theta)
+        floor = self._on_floor
+        wxx, wxy, wyy = self._w_fixed
+        for _ in range(passes):
+            rx = qx[floor][:, None] - qx[a][None, :]
+            ry = qy[floor][:, None] - qy[a][None, :]
+            fwd = rx * c + ry * s
+            lat = ry * c - rx * s
+            pen_f = hl - np.abs(fwd)
+            pen_l = hw - np.abs(lat)
+            inside = (pen_f > 0) & (pen_l > 0)
+            if not inside.any():
+                break
+            along = pen_f <= pen_l  # out through the front or back face, else a side
+            df = np.where(inside & along, np.sign(fwd) * pen_f, 0.0)
+            dl = np.where(inside & ~along, np.sign(lat) * pen_l, 0.0)
+            dx = (df * c - dl * s).sum(axis=1)
+            dy = (df * s + dl * c).sum(axis=1)
+            qx = qx.copy()
+            qy = qy.copy()
+            qx[floor] += dx
+            qy[floor] += dy
+            qx, qy, _, _, _ = self._project(qx, qy, wxx, wxy, wyy)
+        return qx, qy
 
 
 def _is_numeric(value: object) -> bool:

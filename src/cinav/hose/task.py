@@ -19,6 +19,13 @@ Our reading (decisions):
   do not overlap; the hose does not cross itself; and each segment's floor curvature (eq. 4.2) is
   at most ``max_curvature`` (the thesis's own start, figure 4.5a, has ``c_2 = 0.67``).
 * No obstacles.
+* A cable at rest: a real cable lies on the floor only in shapes whose bends its floor friction
+  holds. The drawn shapes ignore the bending, and a stiff cable (``PhysicsParams``:
+  ``EI = 1e-2 N m^2``) drawn into a tight fold springs open at once, sometimes across itself,
+  before the robots do anything. With ``settle_s > 0`` each drawn start is first left to come
+  to rest in the physics with the robots braked (:func:`settle`) and the restrictions are
+  checked again on the shape it came to rest in (:class:`cinav.hose.episode.EpisodeConfig`
+  does so by default).
 
 The hose shape of each half is ``angle(s) = psi + a * g(s)`` along the arc length ``s``, where
 ``g`` is a random mix of a linear term (an arc) and three sine modes (S shapes and folds): built
@@ -39,7 +46,7 @@ from cinav.hose.metrics import floor_curvature, hose_self_crossings
 from cinav.hose.state import HoseGeometry, HoseState
 from cinav.lattice._validation import check_random_state
 
-__all__ = ["StartLimits", "TaskParams", "goal_reached", "random_start"]
+__all__ = ["StartLimits", "TaskParams", "goal_reached", "random_start", "settle"]
 
 
 @dataclass(frozen=True)
@@ -158,9 +165,50 @@ def _check(state: HoseState, lim: StartLimits) -> bool:
     return True
 
 
+def settle(
+    state: HoseState,
+    params=None,
+    *,
+    max_s: float = 2.0,
+    rest_speed: float = 2e-3,
+) -> HoseState | None:
+    """The start ``state`` left to come to rest, the robots braked (zero setpoints).
+
+    Parameters
+    ----------
+    state : HoseState
+    params : PhysicsParams, optional
+        The default physics' constants (:class:`cinav.hose.physics.HoseSimulator`).
+    max_s : float
+        Longest settling time (s), in steps of 0.1 s.
+    rest_speed : float
+        At rest when no hose node is faster than this (m/s).
+
+    Returns
+    -------
+    HoseState or None
+        At ``t = 0`` and at rest, the robots where they came to rest (the cable may drag a
+        braked robot); None when the hose was still moving after ``max_s``.
+    """
+    from cinav.hose.physics import HoseSimulator  # physics imports nothing of the task
+
+    sim = HoseSimulator(state, params, random_state=0)
+    chunk = max(1, round(0.1 / sim.params.dt))
+    for _ in range(max(1, round(max_s / (chunk * sim.params.dt)))):
+        st = sim.step(np.zeros((3, 2)), chunk)
+        if np.hypot(*sim.hose_velocity.T).max() < rest_speed:
+            return HoseState(
+                t=0.0, robots=st.robots.copy(), hose=st.hose.copy(), geometry=st.geometry
+            )
+    return None
+
+
 def random_start(
     rng=None,
     geometry: HoseGeometry | None = None,
+    *,
+    settle_s: float = 0.0,
+    physics=None,
     **limits,
 ) -> HoseState:
     """A random starting configuration within the thesis's restrictions (4.2.1).
@@ -171,6 +219,11 @@ def random_start(
         Source of randomness; the same seed gives the same start.
     geometry : HoseGeometry, optional
         The rig's sizes (default: the thesis's 2 m hose, 41 nodes).
+    settle_s : float
+        When > 0, each drawn start is left to come to rest first (:func:`settle`, at most
+        this long) and must meet the restrictions at rest; 0: the drawn shape as it is.
+    physics : PhysicsParams, optional
+        The physics that settles it.
     **limits
         Overrides of :class:`StartLimits` fields (e.g. ``max_curvature=0.5``).
 
@@ -199,6 +252,12 @@ def random_start(
             f"limits: unknown restriction(s) {unknown}; expected some of {sorted(known)}"
         )
     lim = StartLimits(**limits)
+    if (
+        isinstance(settle_s, bool)
+        or not isinstance(settle_s, numbers.Real)
+        or not (0.0 <= settle_s <= 60.0)
+    ):
+        raise ConfigError(f"settle_s: expected seconds in [0, 60], got {settle_s!r}")
     if isinstance(lim.max_tries, bool) or not isinstance(lim.max_tries, numbers.Integral):
         raise ConfigError(f"max_tries: expected an int, got {lim.max_tries!r}")
     a0, a1, a2 = geom.attach_nodes
@@ -232,8 +291,13 @@ def random_start(
         heading = gen.uniform(-lim.heading_spread, lim.heading_spread, 3)
         robots = np.column_stack([hose[[a0, a1, a2]], heading])
         state = HoseState(t=0.0, robots=robots, hose=hose, geometry=geom)
-        if _check(state, lim):
-            return state
+        if not _check(state, lim):
+            continue
+        if settle_s > 0:
+            state = settle(state, physics, max_s=settle_s)
+            if state is None or not _check(state, lim):
+                continue
+        return state
     raise ConfigError(
         f"limits: no starting configuration met the restrictions in {lim.max_tries} draws"
     )
