@@ -119,3 +119,16 @@ def test_bad_input_is_one_line(walk, capsys, tmp_path):
         ]
     )
     assert rc == 1 and "none.tum" in capsys.readouterr().err
+
+
+def test_camera_frame_output_differs_by_the_mount(walk, tmp_path):
+    root, _ = walk
+    args = ["egomotion", "run", str(root / "walk"), "--method", "p2pl", "--max-frames", "3"]
+    assert main([*args, "--out", str(tmp_path / "robot.tum")]) == 0
+    assert main([*args, "--out", str(tmp_path / "cam.tum"), "--frame", "camera"]) == 0
+    robot = read_tum_trajectory(tmp_path / "robot.tum")
+    cam = read_tum_trajectory(tmp_path / "cam.tum")
+    # the camera's optical centre: 0.10 m ahead, 0.15 m right, 0.35 m up (the default mount)
+    np.testing.assert_allclose(cam.positions[0] - robot.positions[0], [0.10, -0.15, 0.35],
+                               atol=1e-9)  # fmt: skip
+    assert main([*args, "--out", str(tmp_path / "x.tum"), "--frame", "lens"]) == 1

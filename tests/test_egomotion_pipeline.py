@@ -75,3 +75,30 @@ def test_a_wall_only_frame_is_flagged_and_the_prior_is_used():
     assert r.degenerate[1:].all()  # forward motion along a bare wall is unobservable
     assert (r.observability[1:] < 1e-3).all()
     assert np.isfinite(r.poses).all()
+
+
+def test_camera_path_swings_out_on_a_right_turn():
+    # robot turning on the spot to the right (CW): the camera, right of the axis, moves back
+    from cinav.tof.mount import Mount
+
+    rng = np.random.default_rng(0)
+    k = 2000
+    u, h = rng.uniform(-500, 3000, (2, k)), rng.uniform(50, 2000, (3, k))
+    room = np.concatenate([
+        np.column_stack([np.full(k, 3000.0), rng.uniform(-2000, 2000, k), h[0]]),
+        np.column_stack([u[0], np.full(k, 1500.0), h[1]]),
+        np.column_stack([u[1], np.full(k, -1500.0), h[2]]),
+    ])  # fmt: skip
+    th = np.radians(-10.0)
+    R = np.array([[np.cos(th), -np.sin(th), 0], [np.sin(th), np.cos(th), 0], [0, 0, 1]])
+    clouds = [room, room @ R]  # seen from a robot turned by -10°: p' = R(-θ)·p
+    odo = np.tile(np.eye(4), (2, 1, 1))
+    odo[1, :2, :2] = [[np.cos(np.radians(-9.0)), -np.sin(np.radians(-9.0))],
+                      [np.sin(np.radians(-9.0)), np.cos(np.radians(-9.0))]]  # fmt: skip
+    r = run_egomotion(clouds, EgomotionConfig(method="p2pl", prior="odometry"), odometry=odo)
+    assert r.poses[1, 2] == pytest.approx(-10.0, abs=0.3)  # the walls correct odometry's -9°
+    assert np.hypot(*r.poses[1, :2]) < 5.0  # the robot turned on the spot
+    cam = r.camera_matrices(Mount())
+    moved = cam[1, :2, 3] - cam[0, :2, 3]
+    assert np.linalg.norm(moved) > 0.015  # the camera swung on its 0.18 m lever
+    assert moved[0] < 0  # ... backwards

@@ -63,6 +63,9 @@ def run(
     json_out: Annotated[
         Path | None, typer.Option("--json", help="Write the run's summary and config here.")
     ] = None,
+    frame: Annotated[
+        str, typer.Option("--frame", help="Write the robot's or the camera's path: robot, camera.")
+    ] = "robot",
     reference_out: Annotated[
         Path | None,
         typer.Option("--reference-out", help="Also write the data's reference path (TUM)."),
@@ -83,6 +86,8 @@ def run(
     from cinav.io import atomic_write_json, to_jsonable
     from cinav.io.trajectory import write_tum_trajectory
 
+    if frame not in ("robot", "camera"):
+        raise ConfigError(f"--frame must be robot or camera, got {frame!r}")
     if max_frames is not None and max_frames < 2:
         raise ConfigError(f"--max-frames must be ≥ 2, got {max_frames}")
     seq = as_depth_sequence(dataset, grid=grid, stride=stride)
@@ -106,12 +111,13 @@ def run(
             progress=lambda i: bar.update(task, completed=i + 1),
         )
     ts = seq.timestamps[:n]
+    written = res.camera_matrices() if frame == "camera" else res.matrices
     path = write_tum_trajectory(
         out,
         ts,
-        res.matrices[:, :3, 3],
-        _matrices_to_tum(res.matrices, ts).quaternions,
-        header=f"cinav egomotion run {seq.name} --method {method} (estimate, first frame = origin)",
+        written[:, :3, 3],
+        _matrices_to_tum(written, ts).quaternions,
+        header=f"cinav egomotion run {seq.name} --method {method} --frame {frame} (estimate)",
     )
     summary = {
         "dataset": str(dataset),

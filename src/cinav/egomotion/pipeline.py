@@ -198,6 +198,24 @@ class EgomotionResult:
     def frames_per_second(self) -> float:
         return len(self.poses) / self.seconds if self.seconds > 0 else float("inf")
 
+    def camera_matrices(self, mount: Mount | None = None) -> np.ndarray:
+        """The camera's path (n, 4, 4), metres, in the same frame as :attr:`matrices`.
+
+        For planar (robot-frame) runs: each robot pose composed with the mount's raw-camera →
+        robot transform. The camera sits right of the rotation axis, so a right turn moves it
+        back and left: the "loop artifacts" at right-turning corners of figure 3.8, which
+        "correspond to the true motion of the camera". For 6-DoF runs the path is the camera's.
+        """
+        if self.dof != "planar":
+            return self.matrices.copy()
+        from cinav.tof.mount import MOUNT_ROTATION
+
+        m = mount or Mount()
+        C = np.eye(4)
+        C[:3, :3] = MOUNT_ROTATION
+        C[:3, 3] = m.offset_m
+        return self.matrices @ C
+
     def as_dict(self) -> dict:
         return {
             "poses": self.poses.tolist(),
