@@ -22,7 +22,7 @@ def _matrices_to_tum(matrices, timestamps):
     from cinav.io.trajectory import TumTrajectory, rotation_to_quaternion
 
     m = np.asarray(matrices, dtype=np.float64)
-    q = np.array([rotation_to_quaternion(R) for R in m[:, :3, :3]]).reshape(-1, 4)
+    q = rotation_to_quaternion(m[:, :3, :3]).reshape(-1, 4)
     return TumTrajectory(np.asarray(timestamps, dtype=np.float64), m[:, :3, 3].copy(), q)
 
 
@@ -32,8 +32,7 @@ def _tum_to_matrices(tr):
     from cinav.io.trajectory import quaternion_to_rotation
 
     M = np.tile(np.eye(4), (len(tr), 1, 1))
-    for i, q in enumerate(np.asarray(tr.quaternions)):
-        M[i, :3, :3] = quaternion_to_rotation(q)
+    M[:, :3, :3] = quaternion_to_rotation(tr.quaternions)
     M[:, :3, 3] = tr.positions
     return M
 

@@ -35,12 +35,10 @@ GRIDS = ("native", "sr3000")
 
 def planar_to_matrices(poses_mm_deg: np.ndarray) -> np.ndarray:
     """Planar poses (n, 3) x mm, y mm, θ deg → (n, 4, 4) matrices with translation in metres."""
-    p = np.asarray(poses_mm_deg, dtype=np.float64).reshape(-1, 3)
-    th = np.radians(p[:, 2])
-    M = np.tile(np.eye(4), (len(p), 1, 1))
-    M[:, 0, 0], M[:, 0, 1] = np.cos(th), -np.sin(th)
-    M[:, 1, 0], M[:, 1, 1] = np.sin(th), np.cos(th)
-    M[:, 0, 3], M[:, 1, 3] = p[:, 0] / 1000.0, p[:, 1] / 1000.0
+    from cinav.egomotion.metrics import planar_to_matrix4
+
+    M = planar_to_matrix4(np.asarray(poses_mm_deg, dtype=np.float64).reshape(-1, 3), degrees=True)
+    M[:, :2, 3] /= 1000.0
     return M
 
 

@@ -39,6 +39,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from cinav.egomotion.metrics import matrix_to_planar, planar_to_matrix4
 from cinav.errors import ConfigError
 from cinav.tof.mount import Mount
 
@@ -230,17 +231,9 @@ class EgomotionResult:
         }
 
 
-def _planar_matrix(dx: float, dy: float, dth: float) -> np.ndarray:
-    c, s = np.cos(dth), np.sin(dth)
-    M = np.eye(4)
-    M[:2, :2] = [[c, -s], [s, c]]
-    M[:2, 3] = dx, dy
-    return M
-
-
 def _to_planar(M: np.ndarray) -> np.ndarray:
     """Project a 4×4 motion onto the floor plane (keep yaw and x, y)."""
-    return _planar_matrix(M[0, 3], M[1, 3], float(np.arctan2(M[1, 0], M[0, 0])))
+    return planar_to_matrix4(matrix_to_planar(M))
 
 
 def _angle(M: np.ndarray) -> float:
@@ -279,7 +272,7 @@ def register_step(
                 backend=es_backend,
                 max_generations=es_max_generations,
             )
-            return _planar_matrix(*(float(v) for v in res.transform[:3]))
+            return planar_to_matrix4(res.transform[:3])
         from scipy.spatial.transform import Rotation
 
         from cinav.egomotion.evolution_strategy import transform_matrix
@@ -309,7 +302,7 @@ def register_step(
         res = fn[method](source, target, planar=planar, initial=ini)
     T = np.asarray(res.transform)
     if T.shape == (3, 3):
-        return _planar_matrix(T[0, 2], T[1, 2], float(np.arctan2(T[1, 0], T[0, 0])))
+        return planar_to_matrix4(matrix_to_planar(T))
     return T
 
 
@@ -500,10 +493,11 @@ def run_egomotion(
                 src = voxel_downsample(cloud, cfg.source_voxel_mm)
                 if len(src) > cfg.source_points:
                     src = src[rng.choice(len(src), cfg.source_points, replace=False)]
-                init = np.linalg.inv(key.pose) @ pred
+                key_inv = np.linalg.inv(key.pose)
+                init = key_inv @ pred
                 prior_kw = {}
                 if prior == "odometry" and cfg.fuse_odometry:
-                    expected = np.linalg.inv(key.pose) @ W[-1] @ M_prior
+                    expected = key_inv @ W[-1] @ M_prior
                     prior_kw = {
                         "prior": expected,
                         "prior_information": _odometry_information(M_prior, cfg, planar),

@@ -227,11 +227,9 @@ def point_to_plane_icp(
             f"{src.shape}, {tgt.shape}, {nrm.shape}"
         )
     good = np.isfinite(nrm).all(axis=1)
-    if tree is None or tree.n != int(good.sum()):
-        tgt, nrm = tgt[good], nrm[good]
+    tgt, nrm = tgt[good], nrm[good]
+    if tree is None or tree.n != len(tgt):
         tree = cKDTree(tgt)
-    else:
-        tgt, nrm = tgt[good], nrm[good]
     T = np.eye(4) if initial is None else np.array(initial, dtype=np.float64)
     if T.shape != (4, 4):
         raise InputError(f"initial: expected a 4×4 matrix, got {T.shape}")

@@ -65,13 +65,6 @@ def _errors_along(poses: np.ndarray, true: np.ndarray) -> np.ndarray:
     return np.linalg.norm(np.asarray(poses)[:, :2] - true[:, :2], axis=1) / 1000.0
 
 
-def _time_rows(clouds, true, odo, rows, codebook, seed, overrides=None) -> dict[str, float]:
-    res = evaluate_planar_walk(
-        clouds, true, odo, rows, codebook=codebook, seed=seed, overrides=overrides
-    )
-    return {k: v["seconds"] for k, v in res.items() if k != "odometry"} | {"_res": res}
-
-
 def run_egomotion_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResult:
     """Simulate the walks, run every method, and regenerate tables 3.1, 3.2 and figures
     3.8–3.11. ``quick``: the first 80 frames of room 125 CW, 400 codevectors on 20 frames, no
@@ -107,8 +100,9 @@ def run_egomotion_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResul
     n400 = 20 if quick else n
     sub = slice(0, n400)
     timing_rows = ("es", "zinsser", "besl", "chow", "jost")
-    c400 = _time_rows(walk.clouds_robot[sub], true[sub], odo[sub], timing_rows, 400, seed)
-    res400 = c400.pop("_res")
+    res400 = evaluate_planar_walk(
+        walk.clouds_robot[sub], true[sub], odo[sub], timing_rows, codebook=400, seed=seed
+    )
     n_brute = min(n, 20)
     backends = {}
     for label, backend in (("es (no kd-tree)", "bruteforce"), ("es (kd-tree)", "numpy")):
@@ -127,7 +121,7 @@ def run_egomotion_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResul
             per100, per400 = backends[name], None
         else:
             per100 = main[name]["seconds"] / n
-            per400 = c400[name] / n400
+            per400 = res400[name]["seconds"] / n400
         th = THESIS_TABLE_3_2.get("es" if name == "es (kd-tree)" else name, (None, None))
         if name == "es":
             th = (None, None)
