@@ -102,3 +102,11 @@ def test_camera_path_swings_out_on_a_right_turn():
     moved = cam[1, :2, 3] - cam[0, :2, 3]
     assert np.linalg.norm(moved) > 0.015  # the camera swung on its 0.18 m lever
     assert moved[0] < 0  # ... backwards
+
+
+def test_a_malformed_frame_names_its_index():
+    from cinav.errors import InputError
+
+    good = np.zeros((60, 3))
+    with pytest.raises(InputError, match="frame 1: expected an \\(n, 3\\) cloud"):
+        run_egomotion([good, np.zeros((60, 2))], EgomotionConfig(method="p2pl"))

@@ -40,7 +40,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from cinav.egomotion.metrics import matrix_to_planar, planar_to_matrix4
-from cinav.errors import ConfigError
+from cinav.errors import ConfigError, InputError
 from cinav.tof.mount import Mount
 
 __all__ = [
@@ -323,12 +323,18 @@ class _Keyframe:
     tree: object
 
 
-def _as_cloud(frame, mount: Mount | None) -> np.ndarray:
+def _as_cloud(frame, mount: Mount | None, index: int) -> np.ndarray:
     if isinstance(frame, tuple | list) and len(frame) == 5:
         from cinav.tof.reliability import filter_points
 
         return filter_points(*frame, mount=mount)[1]
-    return np.asarray(frame, dtype=np.float64)
+    cloud = np.asarray(frame, dtype=np.float64)
+    if cloud.ndim != 2 or cloud.shape[1] != 3:
+        raise InputError(
+            f"frame {index}: expected an (n, 3) cloud in mm or the five (144, 176) ToF arrays, "
+            f"got shape {cloud.shape}"
+        )
+    return cloud
 
 
 def run_egomotion(
@@ -428,7 +434,7 @@ def run_egomotion(
         return _Keyframe(pose, v, n, tree)
 
     for i, frame in enumerate(frames):
-        cloud = _as_cloud(frame, mount)
+        cloud = _as_cloud(frame, mount, i)
         counts.append(len(cloud))
         ok = len(cloud) >= max(cfg.min_points, cfg.codebook if not refine else 0)
         code = None
