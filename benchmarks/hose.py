@@ -45,10 +45,13 @@ def _goal(name: str, measured: float, limit: float, *, at_least: bool, unit: str
     }
 
 
-#: The first physics, as a peer of today's defaults: a soft cable (EI 5e-4 N m²), no contact
+#: The first physics, as a peer of today's defaults: a soft cable (EI 5e-4 N m²) with the
+#: quadratic bending energy alone, no contact
 #: between the robots and the hose, starts not left to settle
 FIRST_PHYSICS = EpisodeConfig(
-    physics_params=PhysicsParams(hose_bending_stiffness=5e-4, robot_hose_contact=False),
+    physics_params=PhysicsParams(
+        hose_bending_stiffness=5e-4, robot_hose_contact=False, large_angle_bending=False
+    ),
     settle_s=0.0,
 )
 
@@ -285,7 +288,7 @@ def main() -> None:
             args.seed,
             args.quick,
             FIRST_PHYSICS,
-            " (first physics: EI 5e-4 N m², no robot–hose contact, no settling)",
+            " (first physics: EI 5e-4 N m², quadratic bending, no robot–hose contact, no settling)",
         ),
     }
     goals = (

@@ -73,23 +73,35 @@ def test_chain_keeps_its_length_over_a_long_run(dt, duration):
 
 
 def test_step_size_hardly_changes_the_motion():
-    """The same 15 s at 2, 5 and 10 ms: robots within 2 mm; the slack hose within 1 cm at the
-    default 5 ms, within 10 cm at 10 ms.
+    """The same 15 s at 1, 2, 5 and 10 ms: the robots converge as the step shrinks and stay
+    within 3 mm of the 2 ms run (0.25 % of the 1.2 m the leader drives); the slack hose within
+    1 cm everywhere at the default 5 ms, and at 10 ms within 1 cm for most nodes, where one
+    fold may settle the other way (within 20 cm).
 
     (A slack hose dragged over a floor with stick-slip friction is sensitive to the step, the
-    robots' positions much less. With the 1e-2 N m^2 cable, 10 ms's implicit bending damps
-    enough to send a node's stick-slip another way: 7 cm here, 4 cm with the 5e-4 cable, while
-    5 ms stays within 4 mm of 2 ms.)
+    robots' positions much less. Measured with the large-angle bending: robots 1.1 mm between
+    1 and 2 ms, 2.0 mm between 2 and 5 ms (first-order convergence; 0.5 mm with the quadratic
+    bending alone, whose folds are softer); hose 4.5 mm at 5 ms; at 10 ms median 4.6 mm and
+    one node 15 cm, a fold near the rear robot turning the other way — with the quadratic
+    bending 7 cm.)
     """
     ends = []
-    for dt in (0.002, 0.005, 0.01):
+    for dt in (0.001, 0.002, 0.005, 0.01):
         sim = HoseSimulator(random_start(1), PhysicsParams(dt=dt), random_state=0)
         sp = np.array([[0.08, 0.0], [0.05, 0.0], [0.03, 0.0]])
         ends.append(sim.step(sp, round(15.0 / dt)))
-    for end, hose_tol in zip(ends[1:], (0.01, 0.1), strict=True):
-        assert np.abs(ends[0].robots[:, :2] - end.robots[:, :2]).max() < 0.002
-        assert np.abs(ends[0].hose - end.hose).max() < hose_tol
-        assert ends[0].attachment_force[0] == pytest.approx(end.attachment_force[0], abs=0.1)
+    fine, ref = ends[0], ends[1]
+
+    def robot_gap(a, b):
+        return np.abs(a.robots[:, :2] - b.robots[:, :2]).max()
+
+    assert robot_gap(fine, ref) < robot_gap(ref, ends[2])  # converging as dt shrinks
+    for end, hose_max in zip(ends[2:], (0.01, 0.2), strict=True):
+        gap = np.hypot(*(ref.hose - end.hose).T)
+        assert robot_gap(ref, end) < 0.003
+        assert np.median(gap) < 0.01
+        assert gap.max() < hose_max
+        assert ref.attachment_force[0] == pytest.approx(end.attachment_force[0], abs=0.1)
 
 
 def test_leader_drags_the_slack_hose_then_stalls_on_the_taut_hose():
@@ -282,3 +294,59 @@ def test_default_bending_stiffness_is_the_docstrings_estimate():
     assert PhysicsParams().hose_bending_stiffness == pytest.approx(estimate, rel=0.05)
     with pytest.raises(ConfigError, match="robot_hose_contact"):
         PhysicsParams(robot_hose_contact=1)
+
+
+def _turns_deg(hose: np.ndarray) -> np.ndarray:
+    d = np.diff(hose, axis=0)
+    a = np.arctan2(d[:, 1], d[:, 0])
+    return np.degrees(np.abs(np.angle(np.exp(1j * np.diff(a)))))
+
+
+def test_large_angle_bending_opens_a_fold_that_the_quadratic_energy_barely_resists():
+    """A 150° fold: the moment (2 EI / l) tan(75°) = 7.5 EI / l against (EI / l) sin 150° =
+    0.5 EI / l of the quadratic energy; in 0.2 s it opens to below 100° (quadratic: > 105°)."""
+    seg = GEOM.segment_length_m
+    k = np.arange(GEOM.n_nodes - 1)
+    head = np.where((k >= 10) & (k < 20), np.pi - np.radians(150.0), np.pi)
+    steps = seg * np.column_stack([np.cos(head), np.sin(head)])
+    hose = np.vstack([[0.0, 0.0], np.cumsum(steps, axis=0)])
+    robots = np.column_stack([hose[list(GEOM.attach_nodes)], np.zeros(3)])
+    opened = {}
+    for large in (False, True):
+        params = PhysicsParams(large_angle_bending=large)
+        sim = HoseSimulator(HoseState(0.0, robots, hose), params, random_state=0)
+        assert _turns_deg(sim.state.hose)[9] == pytest.approx(150.0, abs=0.5)
+        opened[large] = _turns_deg(sim.step(np.zeros((3, 2)), 40).hose)[9]
+    assert opened[True] < 100.0 < 105.0 < opened[False]
+
+
+def test_large_angle_bending_stops_the_hairpin_of_episode_zero():
+    """Episode (0, 0): the middle robot cruising into the slack ahead of it folded the cable
+    into ±160° turns from one 5 cm segment to the next, crossing itself at 5.9 s, with the
+    quadratic bending alone (the sharpest node four or more segments from a bearing beyond
+    170°); with the large-angle bending it does not cross, and no such node turns beyond 150°
+    (measured 138°: the robot's body still pushes the cable into a zig-zag, see the weak points
+    in ``PhysicsParams.large_angle_bending``)."""
+    from cinav.hose.episode import EpisodeConfig, run_episode
+    from cinav.hose.metrics import EpisodeMetrics
+
+    sharpest = {}
+    for large in (False, True):
+        seen = []
+        update = EpisodeMetrics.update
+
+        def spy(self, state, _seen=seen, _update=update):
+            turns = _turns_deg(state.hose)  # turns[j] at node j + 1
+            _seen.append(np.r_[turns[3:16], turns[23:36]].max())  # 4+ nodes from a bearing
+            _update(self, state)
+
+        params = PhysicsParams(large_angle_bending=large)
+        cfg = EpisodeConfig(time_limit_s=7.0, physics_params=params)
+        try:
+            EpisodeMetrics.update = spy
+            result = run_episode(cfg, (0, 0))
+        finally:
+            EpisodeMetrics.update = update
+        sharpest[large] = max(seen)
+        assert result.loops is not large
+    assert sharpest[False] > 170.0 > 150.0 > sharpest[True]
