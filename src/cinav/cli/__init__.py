@@ -24,7 +24,7 @@ from cinav.errors import CinavError
 
 __all__ = ["COMMAND_MODULES", "app", "main"]
 
-COMMAND_MODULES: tuple[str, ...] = ("reproduce", "simulate", "places", "egomotion", "hose")
+COMMAND_MODULES: tuple[str, ...] = ("reproduce", "simulate", "places", "egomotion", "hose", "sweep")
 """Modules under :mod:`cinav.cli` whose ``register(app)`` adds their commands."""
 
 app = typer.Typer(

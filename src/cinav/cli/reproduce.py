@@ -1,4 +1,10 @@
-"""``cinav reproduce``: run the thesis's experiments and write results.json and summary.md."""
+"""``cinav reproduce``: run the thesis's experiments; write results.json, summary.md, index.html.
+
+While the chapters run, a :mod:`rich` progress bar (spinner, the chapter running, a bar over
+the chapters, elapsed time) sits under one ``ok``/``failed`` line per finished chapter. When
+stdout is not a terminal (a log file, a pipe, a test) the bar is not drawn; a ``running``
+line per chapter takes its place, so the log still says which chapter hung.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +15,7 @@ import typer
 
 if TYPE_CHECKING:
     from rich.console import Console
+    from rich.progress import Progress, TaskID
 
     from cinav.report import ChapterRun, ReproduceResult
 
@@ -21,7 +28,8 @@ def reproduce(
         typer.Option(
             "--out",
             "-o",
-            help="Output folder (created if missing); results.json and summary.md go here.",
+            help="Output folder (created if missing); results.json, summary.md and "
+            "index.html go here.",
             file_okay=False,
             dir_okay=True,
         ),
@@ -68,9 +76,8 @@ def reproduce(
     if only:
         names = [name.strip() for item in only for name in item.split(",") if name.strip()]
     console = _console()
-    result = run_reproduce(
-        out, seed=seed, quick=quick, only=names, progress=lambda run: _progress(console, run)
-    )
+    with _ChapterProgress(console, total=_count_selected(names)) as progress:
+        result = run_reproduce(out, seed=seed, quick=quick, only=names, progress=progress)
     _print_summary(console, result)
     if result.failed:
         typer.echo(
@@ -92,16 +99,81 @@ def _console() -> Console:
     return Console(highlight=False)
 
 
-def _progress(console: Console, run: ChapterRun) -> None:
-    from rich.markup import escape
+def _count_selected(names: list[str] | None) -> int | None:
+    """How many chapters the run will take (``None`` if unknown: the bar then pulses)."""
+    from cinav.report import reproduce as reproduce_mod
 
-    name = f"[bold]{escape(run.name)}[/bold]"
-    if run.status == "running":
-        console.print(f"{name}: running ...")
-    elif run.status == "ok":
-        console.print(f"{name}: [green]ok[/green] ({run.elapsed_s:.1f} s)")
-    else:
-        console.print(f"{name}: [red]failed[/red]: {escape(run.error or '')}")
+    if names is None:
+        return len(reproduce_mod.CHAPTERS)
+    # Unknown names make run_reproduce raise before the first chapter, so no bar is drawn.
+    return len(dict.fromkeys(names)) or None
+
+
+class _ChapterProgress:
+    """The ``progress`` callback of :func:`~cinav.report.run_reproduce`, drawn with rich.
+
+    Parameters
+    ----------
+    console : rich.console.Console
+        Where the bar and the per-chapter lines go (stdout).
+    total : int or None
+        Number of chapters, for the bar.
+    """
+
+    def __init__(self, console: Console, *, total: int | None) -> None:
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            SpinnerColumn,
+            TextColumn,
+            TimeElapsedColumn,
+        )
+
+        self.console = console
+        self.progress: Progress = Progress(
+            SpinnerColumn(),
+            TextColumn("{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            console=console,
+            transient=True,  # the bar goes when the run ends; the ok/failed lines stay
+        )
+        self.task: TaskID = self.progress.add_task("starting", total=total)
+
+    def __enter__(self) -> _ChapterProgress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.progress.live.is_started:
+            self.progress.stop()
+
+    def __call__(self, run: ChapterRun) -> None:
+        from rich.markup import escape
+
+        name = f"[bold]{escape(run.name)}[/bold]"
+        if run.status == "running":
+            live = self.progress.live.is_started
+            self.progress.update(self.task, description=f"{name}: running", refresh=live)
+            if not self.console.is_terminal:
+                # No live display in a file or pipe (rich would only add blank lines there).
+                self.console.print(f"{name}: running ...")
+            elif not self.progress.live.is_started:
+                # Started on the first chapter, so a run refused up front draws nothing.
+                self.progress.start()
+            return
+        if run.status == "ok":
+            self.console.print(f"{name}: [green]ok[/green] ({run.elapsed_s:.1f} s)")
+        else:
+            self.console.print(f"{name}: [red]failed[/red]: {escape(run.error or '')}")
+        # redrawn now, not at the next tick: a chapter of milliseconds still shows on the bar
+        self.progress.update(
+            self.task,
+            advance=1,
+            description=f"{name}: {run.status}",
+            refresh=self.progress.live.is_started,
+        )
 
 
 def _print_summary(console: Console, result: ReproduceResult) -> None:
@@ -122,3 +194,4 @@ def _print_summary(console: Console, result: ReproduceResult) -> None:
     console.print(table)
     console.print(f"results: {escape(str(result.results_path))}")
     console.print(f"summary: {escape(str(result.summary_path))}")
+    console.print(f"report:  {escape(str(result.index_path))}")

@@ -2,7 +2,7 @@
 
 Each chapter is a function ``(*, seed, quick) -> ChapterResult`` named in :data:`CHAPTERS`;
 :func:`run_reproduce` runs them and writes ``results.json`` and ``summary.md`` (per chapter
-and for the whole run) as it goes.
+and for the whole run) and the run's ``index.html`` (:mod:`cinav.report.html`) as it goes.
 """
 
 from cinav.report.chapter import ChapterResult

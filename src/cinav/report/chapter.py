@@ -29,6 +29,10 @@ class ChapterResult:
     figures : dict
         File name (``"staircase_walk01.png"``) → PNG bytes; written beside the chapter's
         results and linked from its summary.
+    data_note : str, default ""
+        One sentence saying how the data differ from the thesis's (simulated instead of
+        recorded walks, another data set); shown as a banner in ``index.html``. Empty when
+        the chapter runs on the thesis's own data or says nothing.
     """
 
     name: str
@@ -37,3 +41,4 @@ class ChapterResult:
     summary_md: str
     config: dict[str, Any] = field(default_factory=dict)
     figures: dict[str, bytes] = field(default_factory=dict)
+    data_note: str = ""

@@ -304,4 +304,7 @@ def run_egomotion_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResul
             "other_walks": [f"{r}{p}" for r, p in OTHER_WALKS] if not quick else [],
         },
         figures=figures,
+        data_note=(
+            "simulated rooms 125/126 and a Pioneer-like odometry, not the thesis's recorded walk"
+        ),
     )

@@ -206,6 +206,10 @@ def run_hose_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResult:
         summary_md="\n".join(md),
         config={"seed": seed, "quick": quick, "episodes": n, "episode": summary["config"]},
         figures=figures,
+        data_note=(
+            "simulated rig and rendered overhead camera from random starts; the thesis's "
+            "curvatures come from its one realisation (figure 4.5)"
+        ),
     )
 
 

@@ -381,4 +381,8 @@ def run_lattice_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResult:
         results=results,
         summary_md=_summary(results),
         config={"seed": seed, "quick": quick},
+        data_note=(
+            "generated patterns and linear mixtures with known endmembers (plus the GardensPoint "
+            "walk when present), not the thesis's corridor-walk features"
+        ),
     )

@@ -19,9 +19,14 @@ def fmt(v: Any) -> str:
     return str(v)
 
 
+def _cell(text: str) -> str:
+    """A table cell's text with its pipes escaped (``max |Σa − 1|`` would split the cell)."""
+    return text.replace("|", "\\|")
+
+
 def table(rows: Sequence[dict[str, Any]], cols: Sequence[tuple[str, str]]) -> str:
     """A Markdown table of ``rows`` with ``cols = [(key, title), ...]``."""
-    head = "| " + " | ".join(title for _, title in cols) + " |"
+    head = "| " + " | ".join(_cell(title) for _, title in cols) + " |"
     sep = "|" + "|".join("---" for _ in cols) + "|"
-    body = ["| " + " | ".join(fmt(r.get(key)) for key, _ in cols) + " |" for r in rows]
+    body = ["| " + " | ".join(_cell(fmt(r.get(key))) for key, _ in cols) + " |" for r in rows]
     return "\n".join([head, sep, *body])

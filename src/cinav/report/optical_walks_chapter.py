@@ -108,4 +108,8 @@ def run_optical_walks_chapter(*, seed: int = 0, quick: bool = False) -> ChapterR
         summary_md=summary,
         config={"seed": seed, "quick": quick, "walks": list(walks), "travels": travels,
                 "step": step, "landmark_spacing_m": 2.0},
+        data_note=(
+            "cinav's renders of the five D.3 walks checked with simple baselines, not the "
+            "thesis's recorded walks; table 2.7's rates come from another method"
+        ),
     )  # fmt: skip

@@ -258,4 +258,8 @@ def run_places_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResult:
         summary_md="\n".join(md),
         config={"seed": seed, "quick": quick, "walks": list(walks)},
         figures=figures,
+        data_note=(
+            "simulated walks in the thesis's format (plus GardensPoint when present), not the "
+            "thesis's recorded corridor walks"
+        ),
     )

@@ -5,8 +5,10 @@ Layout of the output folder::
     out_dir/
       results.json          the run (versions, seed, quick, timestamp) and every chapter
       summary.md            the run parameters, then each chapter's Markdown section
+      index.html            the same as one self-contained page: tables, figures, configs
       <chapter>/results.json
       <chapter>/summary.md
+      <chapter>/*.png       the chapter's figures, linked from both summaries
 
 Every file is rewritten atomically after each chapter (:mod:`cinav.io.atomic`), so a run
 that dies in chapter 3 keeps chapters 1–2 complete on disk, and the top-level files say
@@ -32,6 +34,7 @@ import numpy as np
 from cinav.errors import ConfigError
 from cinav.io.atomic import atomic_write_bytes, atomic_write_json, atomic_write_text, to_jsonable
 from cinav.report.chapter import ChapterResult
+from cinav.report.html import render_index
 
 __all__ = ["CHAPTERS", "ChapterFunction", "ChapterRun", "ReproduceResult", "run_reproduce"]
 
@@ -112,8 +115,8 @@ class ReproduceResult:
         Start of the run, UTC, ISO 8601.
     chapters : dict of str to ChapterRun
         In the order they ran.
-    results_path, summary_path : pathlib.Path
-        The top-level ``results.json`` and ``summary.md``.
+    results_path, summary_path, index_path : pathlib.Path
+        The top-level ``results.json``, ``summary.md`` and ``index.html``.
     """
 
     out_dir: Path
@@ -129,6 +132,10 @@ class ReproduceResult:
     @property
     def summary_path(self) -> Path:
         return self.out_dir / "summary.md"
+
+    @property
+    def index_path(self) -> Path:
+        return self.out_dir / "index.html"
 
     @property
     def failed(self) -> list[str]:
@@ -183,9 +190,10 @@ def run_reproduce(
     -----
     After each chapter, in this order: ``<name>/results.json`` (its results, config, title,
     elapsed seconds, or its error and traceback), ``<name>/summary.md``, then the top-level
-    ``results.json`` and ``summary.md`` — all atomically. A chapter that raises an
-    :class:`Exception`, returns something other than a :class:`ChapterResult`, or returns
-    results that cannot be written as JSON is recorded as failed; the others still run.
+    ``results.json``, ``summary.md`` and ``index.html`` — all atomically. A chapter that
+    raises an :class:`Exception`, returns something other than a :class:`ChapterResult`, or
+    returns results that cannot be written as JSON is recorded as failed; the others still
+    run.
     """
     registry = CHAPTERS if chapters is None else chapters
     selected = _select(registry, only)
@@ -315,6 +323,7 @@ def _chapter_entry(run: ChapterRun) -> dict[str, Any]:
     if run.result is not None:
         entry["results"] = run.result.results
         entry["config"] = run.result.config
+        entry["data_note"] = run.result.data_note
     if run.error_type is not None:
         entry["error"] = {"type": run.error_type, "message": run.error_message}
     return entry
@@ -349,6 +358,9 @@ def _write_top(result: ReproduceResult, *, finished: str | None) -> None:
     }
     atomic_write_json(result.results_path, to_jsonable(doc))
     atomic_write_text(result.summary_path, _top_md(result, finished))
+    atomic_write_text(
+        result.index_path, render_index(result, versions=_versions(), finished=finished)
+    )
 
 
 def _top_md(result: ReproduceResult, finished: str | None) -> str:
