@@ -72,7 +72,7 @@ def speed(quick: bool, seed: int) -> dict:
 def walks(quick: bool, seed: int) -> dict:
     if quick:
         todo = [("125", "cw")]
-        rows_ = ("es", "besl", "p2pl+odometry", "es-p2pl+odometry")
+        rows_ = ("es", "besl", "p2pl+odometry", "es-p2pl+odometry", "p2pl+odometry+walls")
         max_frames = 120
     else:
         todo = WALKS
@@ -87,6 +87,7 @@ def walks(quick: bool, seed: int) -> dict:
             "p2pl+odometry",
             "es-p2pl",
             "es-p2pl+odometry",
+            "p2pl+odometry+walls",
         )
         max_frames = None
     out, goals = {}, {}

@@ -132,3 +132,13 @@ def test_camera_frame_output_differs_by_the_mount(walk, tmp_path):
     np.testing.assert_allclose(cam.positions[0] - robot.positions[0], [0.10, -0.15, 0.35],
                                atol=1e-9)  # fmt: skip
     assert main([*args, "--out", str(tmp_path / "x.tum"), "--frame", "lens"]) == 1
+
+
+def test_walls_option_runs_and_is_recorded(walk, tmp_path):
+    root, _ = walk
+    out, js = tmp_path / "w.tum", tmp_path / "w.json"
+    args = ["egomotion", "run", str(root / "walk"), "--method", "p2pl", "--walls"]
+    assert main([*args, "--out", str(out), "--json", str(js)]) == 0
+    summary = json.loads(js.read_text())
+    assert summary["walls"] is True and len(read_tum_trajectory(out)) == 8
+    assert summary["errors"]["final_error_m"] < 0.05

@@ -110,3 +110,64 @@ def test_a_malformed_frame_names_its_index():
     good = np.zeros((60, 3))
     with pytest.raises(InputError, match="frame 1: expected an \\(n, 3\\) cloud"):
         run_egomotion([good, np.zeros((60, 2))], EgomotionConfig(method="p2pl"))
+
+
+# --- the walls' heading (cinav.egomotion.manhattan) --------------------------------------------
+
+
+def _wall_normals(rng, heading_deg: float, n: int = 600, clutter: int = 0) -> np.ndarray:
+    """Normals of two perpendicular walls seen from a robot at ``heading_deg``, plus noise."""
+    world = np.radians(rng.choice([0.0, 90.0], size=n) + rng.normal(0.0, 3.0, n))
+    phi = np.concatenate([world - np.radians(heading_deg), rng.uniform(-np.pi, np.pi, clutter)])
+    out = np.column_stack([np.cos(phi), np.sin(phi), rng.normal(0.0, 0.05, len(phi))])
+    return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
+def test_wall_orientation_reads_the_heading_modulo_90_degrees_through_clutter():
+    from cinav.egomotion.manhattan import wall_orientation
+
+    rng = np.random.default_rng(0)
+    for heading in (0.0, 12.0, -33.0, 100.0):
+        alpha, conc, k = wall_orientation(_wall_normals(rng, heading, clutter=300))
+        expected = (-heading + 45.0) % 90.0 - 45.0
+        assert abs(np.degrees(alpha) - expected) < 0.5
+        assert 0.4 < conc < 0.9 and k > 300
+    floor = np.tile([0.0, 0.0, 1.0], (50, 1))
+    assert wall_orientation(floor) == (0.0, 0.0, 0)
+
+
+def test_manhattan_heading_removes_a_drift_and_ignores_frames_without_walls():
+    from cinav.egomotion.manhattan import ManhattanHeading
+
+    rng = np.random.default_rng(1)
+    filt = ManhattanHeading()
+    true = np.radians(np.concatenate([np.zeros(20), np.linspace(0, 90, 10), np.full(70, 90.0)]))
+    drift = np.radians(0.1) * np.arange(len(true))  # the registration's heading drifts 10°
+    est, fused = true[0], []
+    for i, th in enumerate(true):
+        if i:
+            est += (th - true[i - 1]) + np.radians(0.1)  # each step's error
+        normals = _wall_normals(rng, np.degrees(th)) if i % 3 else np.zeros((0, 3))
+        est = filt.update(est, normals)
+        fused.append(est)
+    err = np.degrees(np.asarray(fused) - true)
+    assert np.degrees(drift[-1]) > 9.0
+    assert abs(err[-1]) < 1.0 and np.abs(err).max() < 2.0
+    assert filt.corrections > 40
+
+
+def test_manhattan_run_on_a_simulated_walk_holds_the_heading():
+    """First 100 frames of room 125 CW (two corners), p2pl + odometry: heading error max 3.1°,
+    final 1.75° without the walls; with them max 1.2°, final 0.2° (measured)."""
+    from cinav.datasets.depth_sequence import planar_to_matrices
+    from cinav.egomotion.pipeline import default_config
+
+    walk = simulate_tof_travel("125", "cw", 0, max_frames=100)
+    odo = planar_to_matrices(walk.odometry)
+    err = {}
+    for walls in (False, True):
+        cfg = default_config(True, method="p2pl", prior="odometry", manhattan=walls)
+        res = run_egomotion(walk.clouds_robot, cfg, odometry=odo, planar=True)
+        err[walls] = np.abs(res.poses[:, 2] - walk.true_poses[:, 2])
+    assert err[True].max() < 2.0 < err[False].max()
+    assert err[True][-1] < 0.5 < 1.0 < err[False][-1]

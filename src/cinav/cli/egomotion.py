@@ -52,6 +52,14 @@ def run(
     prior: Annotated[
         str, typer.Option("--prior", help="auto, none, constant-velocity or odometry.")
     ] = "auto",
+    walls: Annotated[
+        bool,
+        typer.Option(
+            "--walls",
+            help="Fuse the heading with the walls' orientation modulo 90° (planar robots in "
+            "rectangular rooms; cinav's, not the thesis's).",
+        ),
+    ] = False,
     max_frames: Annotated[
         int | None, typer.Option("--max-frames", help="Use only the first N kept frames.")
     ] = None,
@@ -90,7 +98,11 @@ def run(
     if max_frames is not None and max_frames < 2:
         raise ConfigError(f"--max-frames must be ≥ 2, got {max_frames}")
     seq = as_depth_sequence(dataset, grid=grid, stride=stride)
-    cfg = default_config(seq.planar, method=method, codebook=codebook, prior=prior, seed=seed)
+    if walls and not seq.planar:
+        raise ConfigError(f"--walls: needs a planar robot's sequence; {dataset} is 6-DoF")
+    cfg = default_config(
+        seq.planar, method=method, codebook=codebook, prior=prior, seed=seed, manhattan=walls
+    )
     n = len(seq) if max_frames is None else min(max_frames, len(seq))
     clouds = (seq.clouds[i] for i in range(n))
     odo = None if seq.odometry is None else seq.odometry[:n]
@@ -123,6 +135,7 @@ def run(
         "frames": n,
         "method": method,
         "prior": res.prior,
+        "walls": walls,
         "dof": res.dof,
         "frames_per_second": res.frames_per_second,
         "degenerate_frames": int(res.degenerate.sum()),

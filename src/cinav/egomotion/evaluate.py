@@ -28,6 +28,7 @@ METHOD_ROWS: dict[str, dict] = {
     "p2pl+odometry": {"method": "p2pl", "prior": "odometry"},
     "es-p2pl": {"method": "es-p2pl", "prior": "none"},
     "es-p2pl+odometry": {"method": "es-p2pl", "prior": "odometry"},
+    "p2pl+odometry+walls": {"method": "p2pl", "prior": "odometry", "manhattan": True},
 }
 """Row name → :class:`EgomotionConfig` fields. The first six are the thesis's table 3.1
 (its ES with median and mean fitness and its four peers, all on Neural Gas codebooks); the

@@ -16,6 +16,9 @@ cinav's methods (not in the thesis; the thesis-faithful ES keeps its own row eve
   motion prior;
 * ``"es-p2pl"``: the thesis's ES on the codebooks, started from the prior, gives the starting
   guess of the same refinement (the ES as a global, derivative-free search).
+* ``manhattan=True`` (either of cinav's methods, planar motion): each frame's heading is
+  fused with the walls' orientation modulo 90° (:mod:`cinav.egomotion.manhattan`), an
+  absolute heading that does not drift in a rectangular room.
 
 Motion prior (``prior``): ``"none"`` (the null motion, the thesis's ES initialisation),
 ``"constant-velocity"`` (the previous step), or ``"odometry"`` (the dataset's odometry step:
@@ -56,6 +59,8 @@ __all__ = [
     "run_egomotion",
 ]
 
+_MANHATTAN_K = 50  # neighbours of a normal for the wall heading (σ 0.4° vs 0.6° with 20)
+
 THESIS_METHODS = ("es", "es-mean", "besl", "zinsser", "jost", "chow")
 CINAV_METHODS = ("p2pl", "es-p2pl")
 METHODS = THESIS_METHODS + CINAV_METHODS
@@ -79,8 +84,11 @@ class EgomotionConfig:
     errors are the same at 100, 150, 200 and 300 generations on the simulated room-125 walk
     (60 registrations, measured), so 100; ``dof``: ``"planar"`` (Δx, Δy, Δθ), ``"6dof"``, or
     ``"auto"`` (planar for robot-frame data); ``prior``: see the module docstring;
-    ``voxel_mm``/``normals_k``: keyframe voxels and normals; ``source_voxel_mm``,
-    ``source_points``: the registered frame's voxels and their random subsample;
+    ``voxel_mm``/``normals_k``: keyframe voxels and normals; ``manhattan``: fuse each frame's
+    heading with the walls' orientation modulo 90° (:mod:`cinav.egomotion.manhattan`; planar
+    motion in rectangular rooms only, not the thesis's), ``manhattan_sigma_deg`` the σ of one
+    such measurement; ``source_voxel_mm``, ``source_points``: the registered frame's voxels
+    and their random subsample;
     ``icp_iterations``, ``max_distance_mm``, ``min_distance_mm``, ``kernel_mm``: the
     refinement; ``fuse_odometry``: with ``prior="odometry"``, the refinement is a MAP
     estimate with the odometry step as a Gaussian prior of σ = ``odometry_sigma_mm`` + 1 % of
@@ -105,6 +113,8 @@ class EgomotionConfig:
     source_points: int = 1500
     keyframe_mm: float = 100.0
     keyframe_deg: float = 10.0
+    manhattan: bool = False
+    manhattan_sigma_deg: float = 0.5
     icp_iterations: int = 15
     icp_tolerance_mm: float = 0.01
     max_distance_mm: float = 150.0
@@ -433,6 +443,13 @@ def run_egomotion(
         n, _ = estimate_normals(v, cfg.normals_k, tree=tree)
         return _Keyframe(pose, v, n, tree)
 
+    manhattan = None
+    if cfg.manhattan:
+        if not planar:
+            raise ConfigError("manhattan: the wall heading needs planar motion (dof 'planar')")
+        from cinav.egomotion.manhattan import ManhattanHeading
+
+        manhattan = ManhattanHeading(measurement_sigma_deg=cfg.manhattan_sigma_deg)
     for i, frame in enumerate(frames):
         cloud = _as_cloud(frame, mount, i)
         counts.append(len(cloud))
@@ -535,6 +552,21 @@ def run_egomotion(
         bad = bad or flagged
         if planar:
             M = _to_planar(M)
+        if manhattan is not None and ok:
+            pose = W[-1] @ M
+            v = voxel_downsample(cloud, cfg.voxel_mm)
+            if len(v) >= max(cfg.normals_k, 10):
+                heading = float(np.arctan2(pose[1, 0], pose[0, 0]))
+                normals, _ = estimate_normals(v, _MANHATTAN_K)
+                # heading noise of this step: a registration errs more on a turn, and a
+                # degenerate frame took the prior's step (the odometry errs by % of a turn)
+                turn = np.degrees(abs(_angle(M)))
+                sigma = 0.15 + (0.1 if bad else 0.05) * turn
+                fused = manhattan.update(heading, normals, step_sigma_deg=sigma)
+                if fused != heading:
+                    c, s_ = np.cos(fused), np.sin(fused)
+                    pose[:2, :2] = [[c, -s_], [s_, c]]
+                    M = np.linalg.inv(W[-1]) @ pose
         W.append(W[-1] @ M)
         steps.append(M)
         degenerate.append(bad)

@@ -5,7 +5,10 @@ is not available; :mod:`cinav.simulate.tof_walk` renders the same kind of walk w
 ground truth and a Pioneer-like odometry. Table 3.1 compares odometry, the thesis's ES (median
 and mean fitness) and its four peers on Neural Gas codebooks, plus cinav's methods (not in the
 thesis): point-to-plane refinement with a constant-velocity or an odometry prior (the thesis's
-"next step", fusing with odometry), and the ES as the starting guess of that refinement.
+"next step", fusing with odometry), the ES as the starting guess of that refinement, and the
+fused refinement with the walls' orientation as an absolute heading
+(:mod:`cinav.egomotion.manhattan`). With ``--data`` holding the real 7-Scenes sequence, its
+APE on the SR-3000 grid is added.
 Table 3.2 gives the times, with 100 and 400 codevectors and the ES with and without a kd-tree.
 The data differ (simulated rooms vs the thesis's recorded walk): the thesis's numbers are shown
 for scale, not as a target.
@@ -55,10 +58,56 @@ LABELS = {
     "p2pl+odometry": "cinav: point-to-plane + odometry (MAP)",
     "es-p2pl": "cinav: ES → point-to-plane",
     "es-p2pl+odometry": "cinav: ES → point-to-plane + odometry",
+    "p2pl+odometry+walls": "cinav: point-to-plane + odometry + wall heading",
 }
 THESIS_ROWS = ("es", "es-mean", "zinsser", "besl", "chow", "jost")
-CINAV_ROWS = ("p2pl", "p2pl+odometry", "es-p2pl+odometry")
+CINAV_ROWS = ("p2pl", "p2pl+odometry", "es-p2pl+odometry", "p2pl+odometry+walls")
 OTHER_WALKS = (("125", "ccw"), ("125", "zz"), ("126", "cw"), ("126", "ccw"), ("126", "zz"))
+
+
+SEVENSCENES = ("tof", "7scenes_tsdf1000_seg0000_0699")
+
+
+def _real_depth(seed: int, quick: bool) -> dict[str, Any] | None:
+    """APE on the real 7-Scenes sequence (SR-3000 grid, every 3rd frame), if it is present.
+
+    ``../shared/data/tof/7scenes_tsdf1000_seg0000_0699`` (or under ``--data``): real Kinect
+    depth resampled to the SR-3000's 176 × 144 rays, hand-held 6-DoF motion, ground-truth
+    poses. Quick: its first 100 kept frames. APE after a rigid alignment, as
+    ``benchmarks/egomotion.py`` measures it (with today's peers there).
+    """
+    from cinav.datasets.depth_sequence import as_depth_sequence
+    from cinav.datasets.shared import shared_data
+    from cinav.egomotion.pipeline import default_config, run_egomotion
+
+    folder = shared_data(*SEVENSCENES)
+    if folder is None:
+        return None
+    seq = as_depth_sequence(folder, grid="sr3000", stride=3)
+    n = min(len(seq), 100) if quick else len(seq)
+    clouds = [seq.clouds[i] for i in range(n)]
+    gt = np.asarray(seq.reference[:n])
+    rows = []
+    static = np.tile(gt[:1], (n, 1, 1))
+    rows.append({"method": "static (no motion)", "ape": 1000 * _ape(static, gt), "ms": None})
+    for label, cfg in (
+        (
+            "cinav: point-to-plane, constant velocity",
+            default_config(False, method="p2pl", prior="constant-velocity", seed=seed),
+        ),
+        ("ES-6DoF on NG-100 codebooks", default_config(False, method="es", seed=seed)),
+    ):
+        t0 = time.perf_counter()
+        res = run_egomotion(clouds, cfg, planar=False)
+        ms = 1000 * (time.perf_counter() - t0) / n
+        rows.append({"method": label, "ape": 1000 * _ape(gt[0] @ res.matrices, gt), "ms": ms})
+    return {"sequence": "/".join(SEVENSCENES), "frames": n, "stride": 3, "rows": rows}
+
+
+def _ape(poses: np.ndarray, gt: np.ndarray) -> float:
+    from cinav.egomotion.metrics import absolute_trajectory_error
+
+    return absolute_trajectory_error(poses[:, :3, 3], gt[:, :3, 3], align="rigid")
 
 
 def _errors_along(poses: np.ndarray, true: np.ndarray) -> np.ndarray:
@@ -205,6 +254,7 @@ def run_egomotion_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResul
         ),
     }
     figures = {k: png_bytes(f) for k, f in figs.items()}
+    real = _real_depth(seed, quick)
 
     results: dict[str, Any] = {
         "walk": {"room": "125", "path": "cw", "frames": n, "seed": seed},
@@ -213,6 +263,7 @@ def run_egomotion_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResul
         "paths": {k: v["poses"].tolist() for k, v in main.items() if "poses" in v}
         | {"true": true.tolist(), "odometry": odo.tolist()},
         "other_walks": others,
+        "real_depth": real,
         "seconds": time.perf_counter() - t0,
     }
     lines = [
@@ -287,6 +338,19 @@ def run_egomotion_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResul
                     ("ate", "ATE"),
                 ],
             ),
+            "",
+        ]
+    if real is not None:
+        lines += [
+            "### Real depth: 7-Scenes on the SR-3000's grid (mm)",
+            "",
+            f"`{real['sequence']}` (under `--data`): real hand-held depth resampled to the "
+            f"SR-3000's 176 × 144 rays, every {real['stride']}rd frame, {real['frames']} "
+            "frames, 6-DoF; APE after a rigid alignment against the ground truth. Not in the "
+            "thesis (its walks are not available); `benchmarks/egomotion.py` runs today's "
+            "peers on the same frames.",
+            "",
+            table(real["rows"], [("method", "method"), ("ape", "APE"), ("ms", "ms/frame")]),
             "",
         ]
     lines += [f"![{k}]({k})" for k in figures] + [""]

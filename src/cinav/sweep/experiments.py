@@ -473,6 +473,7 @@ EXPERIMENTS: dict[str, Experiment] = {
                     "p2pl+odometry",
                     "es-p2pl",
                     "es-p2pl+odometry",
+                    "p2pl+odometry+walls",
                 ),
             ),
             Param("fitness", "str", "median", choices=("median", "mean")),
