@@ -138,7 +138,11 @@ def test_walls_option_runs_and_is_recorded(walk, tmp_path):
     root, _ = walk
     out, js = tmp_path / "w.tum", tmp_path / "w.json"
     args = ["egomotion", "run", str(root / "walk"), "--method", "p2pl", "--walls"]
-    assert main([*args, "--out", str(out), "--json", str(js)]) == 0
-    summary = json.loads(js.read_text())
-    assert summary["walls"] is True and len(read_tum_trajectory(out)) == 8
-    assert summary["errors"]["final_error_m"] < 0.05
+    for extra in ([], ["--smooth"]):
+        assert main([*args, *extra, "--out", str(out), "--json", str(js)]) == 0
+        summary = json.loads(js.read_text())
+        assert summary["walls"] is True and summary["smooth"] is bool(extra)
+        assert len(read_tum_trajectory(out)) == 8
+        assert summary["errors"]["final_error_m"] < 0.05
+    rc = main([*args[:-1], "--smooth", "--out", str(out)])
+    assert rc == 1

@@ -171,3 +171,28 @@ def test_manhattan_run_on_a_simulated_walk_holds_the_heading():
         err[walls] = np.abs(res.poses[:, 2] - walk.true_poses[:, 2])
     assert err[True].max() < 2.0 < err[False].max()
     assert err[True][-1] < 0.5 < 1.0 < err[False][-1]
+
+
+def test_manhattan_smoother_spreads_a_late_correction_over_the_blind_stretch():
+    """Frames 10-39 see no wall while each step adds 0.2° of error (a turn taken blind, σ 1°
+    per step assumed); the walls at frame 40 correct the filter at once, and the smoother
+    spreads the correction back: the headings of the blind stretch are then better."""
+    from cinav.egomotion.manhattan import ManhattanHeading
+
+    rng = np.random.default_rng(2)
+    filt = ManhattanHeading(init_frames=3)
+    true = np.radians(np.full(60, 30.0))
+    est, fused = true[0], []
+    for i in range(60):
+        blind = 10 <= i < 40
+        est += np.radians(0.2) if blind else 0.0
+        normals = np.zeros((0, 3)) if blind else _wall_normals(rng, 30.0)
+        est = filt.update(est, normals, step_sigma_deg=1.0 if blind else 0.05)
+        fused.append(est)
+    err_f = np.degrees(np.asarray(fused) - true)
+    err_s = np.degrees(filt.smoothed() - true)
+    assert len(filt.history) == 60
+    assert err_f[39] > 5.0 and abs(err_f[45]) < 1.0  # the filter: late, then corrected
+    blind = slice(10, 40)
+    assert np.abs(err_s[blind]).mean() < 0.5 * np.abs(err_f[blind]).mean()
+    assert np.abs(err_s[45:]).max() < 1.0

@@ -60,6 +60,13 @@ def run(
             "rectangular rooms; cinav's, not the thesis's).",
         ),
     ] = False,
+    smooth: Annotated[
+        bool,
+        typer.Option(
+            "--smooth",
+            help="With --walls: smooth the headings backwards once the run is over (offline).",
+        ),
+    ] = False,
     max_frames: Annotated[
         int | None, typer.Option("--max-frames", help="Use only the first N kept frames.")
     ] = None,
@@ -98,10 +105,18 @@ def run(
     if max_frames is not None and max_frames < 2:
         raise ConfigError(f"--max-frames must be ≥ 2, got {max_frames}")
     seq = as_depth_sequence(dataset, grid=grid, stride=stride)
+    if smooth and not walls:
+        raise ConfigError("--smooth: smooths the wall heading; give --walls too")
     if walls and not seq.planar:
         raise ConfigError(f"--walls: needs a planar robot's sequence; {dataset} is 6-DoF")
     cfg = default_config(
-        seq.planar, method=method, codebook=codebook, prior=prior, seed=seed, manhattan=walls
+        seq.planar,
+        method=method,
+        codebook=codebook,
+        prior=prior,
+        seed=seed,
+        manhattan=walls,
+        manhattan_smooth=smooth,
     )
     n = len(seq) if max_frames is None else min(max_frames, len(seq))
     clouds = (seq.clouds[i] for i in range(n))
@@ -136,6 +151,7 @@ def run(
         "method": method,
         "prior": res.prior,
         "walls": walls,
+        "smooth": smooth,
         "dof": res.dof,
         "frames_per_second": res.frames_per_second,
         "degenerate_frames": int(res.degenerate.sum()),

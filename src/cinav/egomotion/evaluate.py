@@ -28,11 +28,18 @@ METHOD_ROWS: dict[str, dict] = {
     "p2pl+odometry": {"method": "p2pl", "prior": "odometry"},
     "es-p2pl": {"method": "es-p2pl", "prior": "none"},
     "es-p2pl+odometry": {"method": "es-p2pl", "prior": "odometry"},
-    "p2pl+odometry+walls": {"method": "p2pl", "prior": "odometry", "manhattan": True},
+    "p2pl+odometry+walls": {
+        "method": "p2pl",
+        "prior": "odometry",
+        "manhattan": True,
+        "manhattan_smooth": True,
+    },
 }
 """Row name → :class:`EgomotionConfig` fields. The first six are the thesis's table 3.1
 (its ES with median and mean fitness and its four peers, all on Neural Gas codebooks); the
-others are cinav's (not in the thesis)."""
+others are cinav's (not in the thesis); ``p2pl+odometry+walls`` adds the walls' heading
+(:mod:`cinav.egomotion.manhattan`), smoothed backwards over the whole walk (offline, as
+table 3.1 is computed; the causal filter alone: ``manhattan_smooth=False``)."""
 
 
 def _row(errors: dict, seconds: float, n: int, degenerate: int) -> dict:

@@ -147,6 +147,8 @@ class ManhattanHeading:
         self.variance = 0.0
         self.corrections = 0
         self._init: list[complex] = []
+        #: per update: predicted heading and variance, filtered heading and variance
+        self.history: list[tuple[float, float, float, float]] = []
 
     def update(
         self, heading: float, normals: np.ndarray, *, step_sigma_deg: float | None = None
@@ -173,6 +175,14 @@ class ManhattanHeading:
         """
         sigma = self.step_sigma_deg if step_sigma_deg is None else step_sigma_deg
         self.variance += math.radians(sigma) ** 2
+        predicted = (heading, self.variance)
+        fused = self._measure(heading, normals)
+        self.history.append((*predicted, fused, self.variance))
+        return fused
+
+    def _measure(self, heading: float, normals: np.ndarray) -> float:
+        if len(normals) == 0:
+            return heading
         alpha, conc, n = wall_orientation(normals, window_deg=self.window_deg)
         if conc < self.min_concentration or n < self.min_normals:
             return heading
@@ -192,3 +202,28 @@ class ManhattanHeading:
         self.variance *= 1.0 - gain
         self.corrections += 1
         return heading + gain * innovation
+
+    def smoothed(self) -> np.ndarray:
+        """The headings of every :meth:`update` so far, smoothed backwards (Rauch–Tung–Striebel).
+
+        Offline: frame ``k``'s heading also uses the walls seen after it. A correction that
+        arrives when the walls reappear after a stretch the camera could not see (a far wall
+        beyond the 7.5 m ambiguity range) is spread back over the stretch in proportion to the
+        uncertainty each frame added, instead of landing on one frame. With the random-walk
+        model ``θ_{k+1} = θ_k + Δ_k + w_k``: ``θ_k^s = θ_k + (P_k / P_{k+1}^-)(θ_{k+1}^s −
+        θ_{k+1}^-)``.
+
+        Returns
+        -------
+        ndarray, shape (n_updates,)
+            Radians, in the order of the updates.
+        """
+        if not self.history:
+            return np.zeros(0)
+        h = np.asarray(self.history, dtype=np.float64)
+        pred, p_pred, filt, p_filt = h.T
+        out = filt.copy()
+        for k in range(len(h) - 2, -1, -1):
+            gain = p_filt[k] / p_pred[k + 1] if p_pred[k + 1] > 0 else 0.0
+            out[k] = filt[k] + gain * (out[k + 1] - pred[k + 1])
+        return out

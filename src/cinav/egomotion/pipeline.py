@@ -36,6 +36,7 @@ The run never returns NaN and goes on.
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -87,7 +88,9 @@ class EgomotionConfig:
     ``voxel_mm``/``normals_k``: keyframe voxels and normals; ``manhattan``: fuse each frame's
     heading with the walls' orientation modulo 90° (:mod:`cinav.egomotion.manhattan`; planar
     motion in rectangular rooms only, not the thesis's), ``manhattan_sigma_deg`` the σ of one
-    such measurement; ``source_voxel_mm``, ``source_points``: the registered frame's voxels
+    such measurement, ``manhattan_smooth`` smooths those headings backwards once the run is
+    over (offline: :meth:`cinav.egomotion.manhattan.ManhattanHeading.smoothed`);
+    ``source_voxel_mm``, ``source_points``: the registered frame's voxels
     and their random subsample;
     ``icp_iterations``, ``max_distance_mm``, ``min_distance_mm``, ``kernel_mm``: the
     refinement; ``fuse_odometry``: with ``prior="odometry"``, the refinement is a MAP
@@ -115,6 +118,7 @@ class EgomotionConfig:
     keyframe_deg: float = 10.0
     manhattan: bool = False
     manhattan_sigma_deg: float = 0.5
+    manhattan_smooth: bool = False
     icp_iterations: int = 15
     icp_tolerance_mm: float = 0.01
     max_distance_mm: float = 150.0
@@ -244,6 +248,26 @@ class EgomotionResult:
 def _to_planar(M: np.ndarray) -> np.ndarray:
     """Project a 4×4 motion onto the floor plane (keep yaw and x, y)."""
     return planar_to_matrix4(matrix_to_planar(M))
+
+
+def _with_headings(
+    W: list[np.ndarray], steps: list[np.ndarray], headings: np.ndarray
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Planar poses re-chained with new headings for frames 1…n (frame 0 stays the origin).
+
+    Each step keeps its translation in the frame it started from; the poses are composed
+    again from the origin with the new headings.
+    """
+    out = [W[0]]
+    for k, step in enumerate(steps):
+        prev = out[-1]
+        pose = np.eye(4)
+        pose[:3, 3] = prev[:3, 3] + prev[:3, :3] @ step[:3, 3]
+        c, s = np.cos(headings[k]), np.sin(headings[k])
+        pose[:2, :2] = [[c, -s], [s, c]]
+        out.append(pose)
+    new_steps = [np.linalg.inv(a) @ b for a, b in itertools.pairwise(out)]
+    return out, new_steps
 
 
 def _angle(M: np.ndarray) -> float:
@@ -552,21 +576,22 @@ def run_egomotion(
         bad = bad or flagged
         if planar:
             M = _to_planar(M)
-        if manhattan is not None and ok:
+        if manhattan is not None:
             pose = W[-1] @ M
-            v = voxel_downsample(cloud, cfg.voxel_mm)
-            if len(v) >= max(cfg.normals_k, 10):
-                heading = float(np.arctan2(pose[1, 0], pose[0, 0]))
+            heading = float(np.arctan2(pose[1, 0], pose[0, 0]))
+            v = voxel_downsample(cloud, cfg.voxel_mm) if ok else cloud[:0]
+            normals = np.zeros((0, 3))
+            if len(v) >= max(_MANHATTAN_K, 10):
                 normals, _ = estimate_normals(v, _MANHATTAN_K)
-                # heading noise of this step: a registration errs more on a turn, and a
-                # degenerate frame took the prior's step (the odometry errs by % of a turn)
-                turn = np.degrees(abs(_angle(M)))
-                sigma = 0.15 + (0.1 if bad else 0.05) * turn
-                fused = manhattan.update(heading, normals, step_sigma_deg=sigma)
-                if fused != heading:
-                    c, s_ = np.cos(fused), np.sin(fused)
-                    pose[:2, :2] = [[c, -s_], [s_, c]]
-                    M = np.linalg.inv(W[-1]) @ pose
+            # heading noise of this step: a registration errs more on a turn, and a
+            # degenerate frame took the prior's step (the odometry errs by % of a turn)
+            turn = np.degrees(abs(_angle(M)))
+            sigma = 0.15 + (0.1 if bad else 0.05) * turn
+            fused = manhattan.update(heading, normals, step_sigma_deg=sigma)
+            if fused != heading:
+                c, s_ = np.cos(fused), np.sin(fused)
+                pose[:2, :2] = [[c, -s_], [s_, c]]
+                M = np.linalg.inv(W[-1]) @ pose
         W.append(W[-1] @ M)
         steps.append(M)
         degenerate.append(bad)
@@ -581,6 +606,8 @@ def run_egomotion(
         previous_code = code if code is not None else previous_code
         if progress:
             progress(i)
+    if manhattan is not None and cfg.manhattan_smooth and len(W) > 1:
+        W, steps = _with_headings(W, steps, manhattan.smoothed())
     mats = np.asarray(W)
     theta = np.unwrap(np.arctan2(mats[:, 1, 0], mats[:, 0, 0]))  # θ accumulated, as odometry
     poses = np.column_stack([mats[:, 0, 3], mats[:, 1, 3], np.degrees(theta)])

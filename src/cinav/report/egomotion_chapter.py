@@ -58,7 +58,7 @@ LABELS = {
     "p2pl+odometry": "cinav: point-to-plane + odometry (MAP)",
     "es-p2pl": "cinav: ES → point-to-plane",
     "es-p2pl+odometry": "cinav: ES → point-to-plane + odometry",
-    "p2pl+odometry+walls": "cinav: point-to-plane + odometry + wall heading",
+    "p2pl+odometry+walls": "cinav: point-to-plane + odometry + wall heading (smoothed)",
 }
 THESIS_ROWS = ("es", "es-mean", "zinsser", "besl", "chow", "jost")
 CINAV_ROWS = ("p2pl", "p2pl+odometry", "es-p2pl+odometry", "p2pl+odometry+walls")
