@@ -1,7 +1,9 @@
 """Benchmark of ``cinav sweep``: cells per minute on a LocalCluster of 1 and of 2 workers.
 
-The same grid (EIHA's endmember count over α and seeds, thesis A.4: ``eiha-count`` at its
-full size, 1000 × 230 mixtures; ``--quick`` has 4 seeds instead of 10) runs through
+Two grids — EIHA's endmember count over α and seeds (thesis A.4: ``eiha-count`` at its full
+size, 1000 × 230 mixtures, cells of ~0.2 s; ``--quick`` has 4 seeds instead of 10) and the
+thesis's ES on the first 12 frames of simulated walks over rooms, walks, fitness and seeds
+(``egomotion-walk``, cells of seconds; ``--quick``: the clockwise walks only) — each run through
 :func:`cinav.sweep.run_sweep` — the function the command calls — on a fresh LocalCluster of
 single-threaded worker processes, once with 1 and once with 2 workers, each into an empty
 folder (nothing skipped). Reported: wall time of the whole run (cluster start, cells, table
@@ -40,6 +42,24 @@ def _spec(quick: bool, seed: int):
     )
 
 
+def _spec_egomotion(quick: bool, seed: int):
+    """Cells of seconds: the thesis's ES on the first 12 frames of a simulated walk."""
+    return parse_spec(
+        {
+            "experiment": "egomotion-walk",
+            "quick": True,
+            "grid": {
+                "room": ["125", "126"],
+                "walk": ["cw", "ccw", "zz"] if not quick else ["cw"],
+                "fitness": ["median", "mean"],
+                "seed": [seed, seed + 1],
+            },
+            "fixed": {"method": "es"},
+        },
+        source="benchmarks/sweep.py",
+    )
+
+
 def _run(spec, n_workers: int) -> dict[str, Any]:
     with tempfile.TemporaryDirectory(prefix="cinav-sweep-bench-") as tmp:
         finished: list[float] = []
@@ -71,33 +91,46 @@ def main() -> None:
     load = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
     info = machine_info()
     print_machine(info)
-    spec = _spec(args.quick, args.seed)
-    runs = [_run(spec, 1), _run(spec, 2)]
-    ratio = runs[1]["cells_per_min"] / runs[0]["cells_per_min"]
-    steady = runs[1]["steady_cells_per_min"] / runs[0]["steady_cells_per_min"]
-    print_table(
-        f"cinav sweep: {len(spec.cells())} cells of eiha-count (1000 × 230), LocalCluster of "
-        "single-threaded worker processes",
-        ["workers", "cells", "failed", "wall", "cells/min", "steady/min", "Σ cell s", "mean s"],
-        [
+    grids = {
+        "eiha-count (1000 × 230), cells of a fraction of a second": _spec(args.quick, args.seed),
+        "egomotion-walk (ES, 12 frames, quick), cells of seconds": _spec_egomotion(
+            args.quick, args.seed
+        ),
+    }
+    results = {}
+    for title, spec in grids.items():
+        runs = [_run(spec, 1), _run(spec, 2)]
+        ratio = runs[1]["cells_per_min"] / runs[0]["cells_per_min"]
+        steady = runs[1]["steady_cells_per_min"] / runs[0]["steady_cells_per_min"]
+        results[spec.experiment] = {
+            "cells": len(spec.cells()),
+            "runs": runs,
+            "throughput_ratio_2_over_1": ratio,
+            "steady_ratio_2_over_1": steady,
+        }
+        print_table(
+            f"cinav sweep: {len(spec.cells())} cells of {title}; LocalCluster of "
+            "single-threaded worker processes",
+            ["workers", "cells", "failed", "wall", "cells/min", "steady/min", "Σ cell s", "mean s"],
             [
-                r["workers"],
-                r["cells"],
-                r["failed"],
-                f"{r['wall_s']:.1f} s",
-                f"{r['cells_per_min']:.0f}",
-                f"{r['steady_cells_per_min']:.0f}",
-                f"{r['cell_seconds_sum']:.1f}",
-                f"{r['cell_seconds_mean']:.2f}",
-            ]
-            for r in runs
-        ],
-        notes=[
-            f"2 workers / 1 worker throughput: {ratio:.2f}× end to end, {steady:.2f}× steady",
-            "wall includes the cluster's start and shutdown and the atomic table rewrite "
-            "after every cell",
-        ],
-    )
+                [
+                    r["workers"],
+                    r["cells"],
+                    r["failed"],
+                    f"{r['wall_s']:.1f} s",
+                    f"{r['cells_per_min']:.0f}",
+                    f"{r['steady_cells_per_min']:.0f}",
+                    f"{r['cell_seconds_sum']:.1f}",
+                    f"{r['cell_seconds_mean']:.2f}",
+                ]
+                for r in runs
+            ],
+            notes=[
+                f"2 workers / 1 worker throughput: {ratio:.2f}× end to end, {steady:.2f}× steady",
+                "wall includes the cluster's start and shutdown and the atomic table rewrite "
+                "after every cell",
+            ],
+        )
     note = load_note(load)
     print(note)
     payload = {
@@ -105,11 +138,7 @@ def main() -> None:
         "seed": args.seed,
         "quick": args.quick,
         "machine": info,
-        "experiment": "eiha-count",
-        "cells": len(spec.cells()),
-        "runs": runs,
-        "throughput_ratio_2_over_1": ratio,
-        "steady_ratio_2_over_1": steady,
+        "grids": results,
         "load": note,
     }
     if args.json:

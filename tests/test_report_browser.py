@@ -156,20 +156,24 @@ def test_fake_report_with_figures_renders_in_chromium(tmp_path, driver):
 
 
 @needs_browser
-def test_real_quick_lattice_report_renders_in_chromium(tmp_path, driver):
+def test_real_quick_report_renders_in_chromium(tmp_path, driver):
+    """``cinav reproduce --quick`` for the lattice chapter (tables) and the hose chapter (its
+    figure-4.5 strip, a real PNG): every table drawn, every image decoded."""
     out = tmp_path / "real"
     env = {**os.environ, "COLUMNS": "200", "NO_COLOR": "1"}
     proc = subprocess.run(
-        [sys.executable, "-m", "cinav", "reproduce", "--quick", "--only", "lattice",
+        [sys.executable, "-m", "cinav", "reproduce", "--quick", "--only", "lattice,hose",
          "--out", str(out)],
         capture_output=True, text=True, timeout=300, env=env,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert str(out / "index.html") in proc.stdout.replace("\n", "")
-    summary = (out / "lattice" / "summary.md").read_text()
+    summary = "\n".join((out / c / "summary.md").read_text() for c in ("lattice", "hose"))
     srcs = _check_page(
         driver, out / "index.html", min_tables=_md_tables(summary), shot=tmp_path / "b.png"
     )
+    assert "hose/figure_4_5.png" in srcs
     for src in srcs:
         assert (out / src).is_file()
     assert driver.find_element("id", "chapter-lattice").text
+    assert driver.find_element("id", "chapter-hose").text
