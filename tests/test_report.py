@@ -156,6 +156,7 @@ def test_reproduce_records_success_and_failure(tmp_path):
     top = json.loads((out / "results.json").read_text())
     assert top["seed"] == 4 and top["quick"] is True
     assert top["cinav_version"] and top["python_version"] and top["numpy_version"]
+    assert top["packages"]["scipy"] and top["packages"]["scikit-learn"]
     assert top["timestamp"].endswith("+00:00")
     assert top["complete"] is True
     assert top["failed"] == ["broken"]

@@ -122,7 +122,8 @@ def render_index(
     result : ReproduceResult
         The run so far: chapters pending, running, ok or failed.
     versions : mapping of str to str
-        ``cinav_version``, ``python_version``, ``numpy_version`` and ``platform``.
+        ``cinav_version``, ``python_version``, ``numpy_version``, ``platform`` and
+        ``packages`` (distribution name → version).
     finished : str or None
         End of the run (UTC, ISO 8601), or ``None`` while it is still going.
 
@@ -138,6 +139,10 @@ def render_index(
         ("Python", versions.get("python_version", "?")),
         ("numpy", versions.get("numpy_version", "?")),
         ("platform", versions.get("platform", "?")),
+        (
+            "packages",
+            ", ".join(f"{k} {v}" for k, v in dict(versions.get("packages") or {}).items()) or "—",
+        ),
         ("seed", str(result.seed)),
         ("quick", "yes" if result.quick else "no"),
         ("started", result.timestamp),

@@ -300,7 +300,33 @@ def _run_chapter(run: ChapterRun, spec: str | ChapterFunction, *, seed: int, qui
     run.elapsed_s = time.perf_counter() - start
 
 
-def _versions() -> dict[str, str]:
+#: Distributions whose versions a run records (those installed), beside cinav, Python, numpy.
+RECORDED_PACKAGES = (
+    "scipy",
+    "scikit-learn",
+    "scikit-image",
+    "opencv-python-headless",
+    "numba",
+    "matplotlib",
+    "pillow",
+    "mujoco",
+    "markdown-it-py",
+)
+
+
+def _package_versions() -> dict[str, str]:
+    from importlib import metadata
+
+    out = {}
+    for name in RECORDED_PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            continue
+    return out
+
+
+def _versions() -> dict[str, Any]:
     from cinav import __version__
 
     return {
@@ -308,6 +334,7 @@ def _versions() -> dict[str, str]:
         "python_version": platform.python_version(),
         "numpy_version": np.__version__,
         "platform": platform.platform(),
+        "packages": _package_versions(),
     }
 
 
