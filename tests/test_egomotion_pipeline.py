@@ -196,3 +196,14 @@ def test_manhattan_smoother_spreads_a_late_correction_over_the_blind_stretch():
     blind = slice(10, 40)
     assert np.abs(err_s[blind]).mean() < 0.5 * np.abs(err_f[blind]).mean()
     assert np.abs(err_s[45:]).max() < 1.0
+
+
+def test_warm_started_400_codevectors_do_not_freeze_the_motion():
+    """Warm-started Neural Gas with 400 codevectors: the ES must still see the 116 mm steps
+    (with λ starting at 1 the codebook kept the previous frame's shape: steps read as ~35 mm)."""
+    walk = simulate_tof_travel("125", "cw", 0, max_frames=12)
+    cfg = EgomotionConfig(method="es", codebook=400, prior="none")
+    res = run_egomotion(walk.clouds_robot, cfg, planar=True)
+    est = np.diff(res.poses[:, 0])
+    true = np.diff(walk.true_poses[:, 0])
+    assert abs(np.mean(est - true)) < 30.0  # mm per step, along the walk

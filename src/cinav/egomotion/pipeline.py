@@ -76,9 +76,12 @@ class EgomotionConfig:
     Distances in mm (the thesis's unit). ``method``: registration (``METHODS``);
     ``codebook``: Neural Gas codevectors (100–400 in the thesis); ``ng_mode``: ``"batch"``
     (fast) or ``"online"`` (B.2's rule); ``ng_warm_start``: each frame's Neural Gas starts
-    from the previous frame's codebook and anneals λ from 1 to 0.01 over 3 epochs (the thesis
-    does not say how it initialises; a warm start is 5× faster for the same quantisation
-    error, ``benchmarks/es_speed.py``); ``es_backend``: the ES's nearest-neighbour search
+    from the previous frame's codebook and anneals λ from 1 % of the codebook size (at least 1)
+    to 0.01 over 3 epochs (the thesis does not say how it initialises; a warm start is 5×
+    faster for the same quantisation error, ``benchmarks/es_speed.py``; with λ from 1 for any
+    size, a 400-codevector codebook kept the previous frame's shape and the ES read 116 mm
+    steps as 35 mm: first 40 frames of room 125 CW, mean step error 113 mm, 62 mm now, 73 mm
+    with cold starts); ``es_backend``: the ES's nearest-neighbour search
     (``"auto"``, ``"numba"``, ``"numpy"`` kd-tree, ``"bruteforce"``: table 3.2's "without
     kd-tree"); ``es_max_generations``: with the thesis's fixed mutation σ the stopping rule
     of eqs. 3.5–3.6 rarely ends a run, so this limit does; the best fitness and the step
@@ -490,7 +493,7 @@ def run_egomotion(
                     cfg.codebook,
                     mode=cfg.ng_mode,
                     n_epochs=3,
-                    lam=(1.0, 0.01),
+                    lam=(max(1.0, cfg.codebook / 100.0), 0.01),
                     init=previous_code,
                     random_state=cfg.seed + i,
                 )
