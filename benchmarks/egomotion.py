@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 from _common import load_note, machine_info, print_machine, print_table, standard_main
-from cinav.egomotion.evaluate import evaluate_planar_walk
+from cinav.egomotion.evaluate import METHOD_ROWS, evaluate_planar_walk
 from cinav.egomotion.metrics import absolute_trajectory_error
 from cinav.egomotion.pipeline import EgomotionConfig, default_config, run_egomotion
 from cinav.simulate.tof_walk import simulate_tof_travel
@@ -76,19 +76,7 @@ def walks(quick: bool, seed: int) -> dict:
         max_frames = 120
     else:
         todo = WALKS
-        rows_ = (
-            "es",
-            "es-mean",
-            "besl",
-            "zinsser",
-            "jost",
-            "chow",
-            "p2pl",
-            "p2pl+odometry",
-            "es-p2pl",
-            "es-p2pl+odometry",
-            "p2pl+odometry+walls",
-        )
+        rows_ = tuple(METHOD_ROWS)
         max_frames = None
     out, goals = {}, {}
     for room, path in todo:

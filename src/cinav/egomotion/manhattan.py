@@ -181,8 +181,6 @@ class ManhattanHeading:
         return fused
 
     def _measure(self, heading: float, normals: np.ndarray) -> float:
-        if len(normals) == 0:
-            return heading
         alpha, conc, n = wall_orientation(normals, window_deg=self.window_deg)
         if conc < self.min_concentration or n < self.min_normals:
             return heading

@@ -297,34 +297,22 @@ def register_step(
     if method in ("es", "es-mean"):
         from cinav.egomotion.evolution_strategy import es_register
 
-        fit = "median" if method == "es" else "mean"
+        es = {
+            "rng": rng,
+            "fitness": "median" if method == "es" else "mean",
+            "backend": es_backend,
+            "max_generations": es_max_generations,
+        }
         if planar:
             h0 = (init[0, 3], init[1, 3], float(np.arctan2(init[1, 0], init[0, 0])))
-            res = es_register(
-                source,
-                target,
-                rng=rng,
-                fitness=fit,
-                initial=h0,
-                backend=es_backend,
-                max_generations=es_max_generations,
-            )
+            res = es_register(source, target, initial=h0, **es)
             return planar_to_matrix4(res.transform[:3])
         from scipy.spatial.transform import Rotation
 
         from cinav.egomotion.evolution_strategy import transform_matrix
 
         h0 = np.concatenate([init[:3, 3], Rotation.from_matrix(init[:3, :3]).as_euler("xyz")])
-        res = es_register(
-            source,
-            target,
-            rng=rng,
-            fitness=fit,
-            initial=h0,
-            dof=6,
-            backend=es_backend,
-            max_generations=es_max_generations,
-        )
+        res = es_register(source, target, initial=h0, dof=6, **es)
         return transform_matrix(res.transform)
     from cinav.egomotion import genetic, icp
 
@@ -462,8 +450,11 @@ def run_egomotion(
             M = np.eye(4)
         return _to_planar(M) if planar else M
 
-    def make_keyframe(cloud: np.ndarray, pose: np.ndarray) -> _Keyframe | None:
-        v = voxel_downsample(cloud, cfg.voxel_mm)
+    def make_keyframe(
+        cloud: np.ndarray, pose: np.ndarray, v: np.ndarray | None = None
+    ) -> _Keyframe | None:
+        if v is None:
+            v = voxel_downsample(cloud, cfg.voxel_mm)
         if len(v) < max(cfg.normals_k, 10):
             return None
         tree = cKDTree(v)
@@ -479,6 +470,7 @@ def run_egomotion(
         manhattan = ManhattanHeading(measurement_sigma_deg=cfg.manhattan_sigma_deg)
     for i, frame in enumerate(frames):
         cloud = _as_cloud(frame, mount, i)
+        voxels = None  # the frame's voxels, once computed (wall heading, new keyframe)
         counts.append(len(cloud))
         ok = len(cloud) >= max(cfg.min_points, cfg.codebook if not refine else 0)
         code = None
@@ -582,10 +574,10 @@ def run_egomotion(
         if manhattan is not None:
             pose = W[-1] @ M
             heading = float(np.arctan2(pose[1, 0], pose[0, 0]))
-            v = voxel_downsample(cloud, cfg.voxel_mm) if ok else cloud[:0]
+            voxels = voxel_downsample(cloud, cfg.voxel_mm) if ok else cloud[:0]
             normals = np.zeros((0, 3))
-            if len(v) >= max(_MANHATTAN_K, 10):
-                normals, _ = estimate_normals(v, _MANHATTAN_K)
+            if len(voxels) >= max(_MANHATTAN_K, 10):
+                normals, _ = estimate_normals(voxels, _MANHATTAN_K)
             # heading noise of this step: a registration errs more on a turn, and a
             # degenerate frame took the prior's step (the odometry errs by % of a turn)
             turn = np.degrees(abs(_angle(M)))
@@ -605,7 +597,7 @@ def run_egomotion(
             if np.linalg.norm(rel[:3, 3]) > cfg.keyframe_mm or _angle(rel) > np.radians(
                 cfg.keyframe_deg
             ):
-                key = make_keyframe(cloud, W[-1]) or key
+                key = make_keyframe(cloud, W[-1], voxels) or key
         previous_code = code if code is not None else previous_code
         if progress:
             progress(i)

@@ -33,6 +33,7 @@ from cinav.lattice._validation import check_random_state
 __all__ = [
     "OverheadCamera",
     "RenderParams",
+    "drawable_state",
     "hose_heights",
     "render",
     "render_overlay",
@@ -321,6 +322,22 @@ def _background(camera: OverheadCamera, params: RenderParams) -> tuple[np.ndarra
     return floor_u8, pos, neg
 
 
+def drawable_state(state) -> tuple[np.ndarray, np.ndarray]:
+    """``state``'s robots (3, 3) and hose (n ≥ 2, 2) as float arrays, checked finite.
+
+    Shared by both renderers; raises :class:`InputError` naming what is wrong.
+    """
+    robots = np.asarray(state.robots, dtype=float)
+    hose = np.asarray(state.hose, dtype=float)
+    if robots.shape != (3, 3) or hose.ndim != 2 or hose.shape[1] != 2 or len(hose) < 2:
+        raise InputError(
+            f"state: expected robots (3, 3) and hose (n, 2), got {robots.shape} and {hose.shape}"
+        )
+    if not (np.all(np.isfinite(robots)) and np.all(np.isfinite(hose))):
+        raise InputError("state: robots and hose must be finite")
+    return robots, hose
+
+
 def render(
     state: HoseState,
     camera: OverheadCamera | None = None,
@@ -357,14 +374,7 @@ def render(
     cam = camera or OverheadCamera()
     par = params or RenderParams()
     gen = check_random_state(rng)
-    robots = np.asarray(state.robots, dtype=float)
-    hose = np.asarray(state.hose, dtype=float)
-    if robots.shape != (3, 3) or hose.ndim != 2 or hose.shape[1] != 2 or len(hose) < 2:
-        raise InputError(
-            f"state: expected robots (3, 3) and hose (n, 2), got {robots.shape} and {hose.shape}"
-        )
-    if not (np.all(np.isfinite(robots)) and np.all(np.isfinite(hose))):
-        raise InputError("state: robots and hose must be finite")
+    robots, hose = drawable_state(state)
     g = state.geometry
     floor, pos, neg = _background(cam, par)
     img = floor.copy()

@@ -59,7 +59,7 @@ import numpy as np
 
 from cinav.errors import ConfigError, InputError
 from cinav.hose.camera import OverheadCamera, render, render_overlay
-from cinav.hose.control import Controller, ControlParams, RobotFirmware, ScriptedHand
+from cinav.hose.control import Controller, ControlParams, RobotFirmware, ScriptedHand, _real
 from cinav.hose.metrics import EpisodeMetrics
 from cinav.hose.perception import PerceptionParams, perceive, true_curvature
 from cinav.hose.physics import HoseSimulator, PhysicsParams
@@ -82,15 +82,6 @@ _MUJOCO_HINT = (
     "install the optional MuJoCo backend: pip install 'cinav[mujoco]' (MuJoCo >= 4.0; its "
     "renderer needs Debian's libosmesa6 or libegl1)"
 )
-
-
-def _real(name: str, value: object, *, low: float = 0.0, high: float = math.inf) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ConfigError(f"{name}: expected a real number, got {value!r}")
-    v = float(value)
-    if not (math.isfinite(v) and low <= v <= high):
-        raise ConfigError(f"{name}: expected a finite number in [{low}, {high}], got {value!r}")
-    return v
 
 
 @dataclass(frozen=True)

@@ -30,8 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from cinav.errors import ConfigError, InputError
-from cinav.hose.camera import OverheadCamera, hose_heights
-from cinav.hose.physics import HoseSimulator, PhysicsParams
+from cinav.hose.camera import OverheadCamera, drawable_state, hose_heights
+from cinav.hose.physics import HoseSimulator, PhysicsParams, wheel_limited_setpoints
 from cinav.hose.state import HoseGeometry, HoseState
 from cinav.lattice._validation import check_random_state
 
@@ -286,22 +286,10 @@ class MujocoHoseSimulator:
 
     def step(self, setpoints: np.ndarray, n_steps: int = 1) -> HoseState:
         """Advance ``n_steps * params.dt`` seconds; see :meth:`HoseSimulator.step`."""
-        try:
-            sp = np.asarray(setpoints, dtype=np.float64)
-        except (TypeError, ValueError):
-            sp = None
-        if sp is None or sp.shape != (3, 2) or not np.isfinite(sp).all():
-            shape = getattr(sp, "shape", None)
-            raise InputError(f"setpoints: expected finite values of shape (3, 2), got {shape}")
-        if isinstance(n_steps, bool) or not isinstance(n_steps, numbers.Integral) or n_steps < 0:
-            raise InputError(f"n_steps: expected an int >= 0, got {n_steps!r}")
-        half = 0.5 * self.params.wheel_track_m
-        vmax = self.params.wheel_speed_max
-        right = np.clip(sp[:, 0] + sp[:, 1] * half, -vmax, vmax)
-        left = np.clip(sp[:, 0] - sp[:, 1] * half, -vmax, vmax)
+        forward, yaw = wheel_limited_setpoints(setpoints, n_steps, self.params)
         m, d = self.model, self.data
-        d.ctrl[self._act_fwd] = 0.5 * (right + left)
-        d.ctrl[self._act_turn] = (right - left) / (2.0 * half)
+        d.ctrl[self._act_fwd] = forward
+        d.ctrl[self._act_turn] = yaw
         for _ in range(int(n_steps) * self._n_sub):
             self._mj.mj_step(m, d)
         if n_steps:
@@ -555,14 +543,7 @@ def render_mujoco(
         raise InputError(f"camera: expected an OverheadCamera, got {type(cam).__name__}")
     if not isinstance(state, HoseState):
         raise InputError(f"state: expected a HoseState, got {type(state).__name__}")
-    robots = np.asarray(state.robots, dtype=float)
-    hose = np.asarray(state.hose, dtype=float)
-    if robots.shape != (3, 3) or hose.ndim != 2 or hose.shape[1] != 2 or len(hose) < 2:
-        raise InputError(
-            f"state: expected robots (3, 3) and hose (n, 2), got {robots.shape} and {hose.shape}"
-        )
-    if not (np.all(np.isfinite(robots)) and np.all(np.isfinite(hose))):
-        raise InputError("state: robots and hose must be finite")
+    robots, hose = drawable_state(state)
     gen = check_random_state(rng)
     light = MujocoLighting() if lighting is None else lighting
     if not isinstance(light, MujocoLighting):

@@ -59,7 +59,7 @@ from cinav.errors import ConfigError, InputError
 from cinav.hose.state import HoseState
 from cinav.lattice._validation import check_random_state
 
-__all__ = ["HoseSimulator", "PhysicsParams"]
+__all__ = ["HoseSimulator", "PhysicsParams", "wheel_limited_setpoints"]
 
 _GRAVITY = 9.81
 _dgtsv = lapack.dgtsv
@@ -398,18 +398,7 @@ class HoseSimulator:
         HoseState
             The state after the last step.
         """
-        sp = np.asarray(setpoints, dtype=np.float64) if _is_numeric(setpoints) else None
-        if sp is None or sp.shape != (3, 2) or not np.isfinite(sp).all():
-            shape = getattr(sp, "shape", None)
-            raise InputError(f"setpoints: expected finite values of shape (3, 2), got {shape}")
-        if isinstance(n_steps, bool) or not isinstance(n_steps, numbers.Integral) or n_steps < 0:
-            raise InputError(f"n_steps: expected an int >= 0, got {n_steps!r}")
-        half = 0.5 * self.params.wheel_track_m
-        vmax = self.params.wheel_speed_max
-        right = np.clip(sp[:, 0] + sp[:, 1] * half, -vmax, vmax)
-        left = np.clip(sp[:, 0] - sp[:, 1] * half, -vmax, vmax)
-        v_set = 0.5 * (right + left)
-        w_set = (right - left) / (2.0 * half)
+        v_set, w_set = wheel_limited_setpoints(setpoints, n_steps, self.params)
         for _ in range(int(n_steps)):
             self._step_once(v_set, w_set)
         return self.state
@@ -710,6 +699,27 @@ class HoseSimulator:
             qy[floor] += dy
             qx, qy, _, _, _ = self._project(qx, qy, wxx, wxy, wyy)
         return qx, qy
+
+
+def wheel_limited_setpoints(
+    setpoints: object, n_steps: object, params: PhysicsParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """Checked ``(forward speed, yaw rate)`` setpoints after each wheel's speed limit.
+
+    Shared by both physics. Raises :class:`InputError` unless ``setpoints`` is a finite
+    (3, 2) array and ``n_steps`` an int ≥ 0.
+    """
+    sp = np.asarray(setpoints, dtype=np.float64) if _is_numeric(setpoints) else None
+    if sp is None or sp.shape != (3, 2) or not np.isfinite(sp).all():
+        shape = getattr(sp, "shape", None)
+        raise InputError(f"setpoints: expected finite values of shape (3, 2), got {shape}")
+    if isinstance(n_steps, bool) or not isinstance(n_steps, numbers.Integral) or n_steps < 0:
+        raise InputError(f"n_steps: expected an int >= 0, got {n_steps!r}")
+    half = 0.5 * params.wheel_track_m
+    vmax = params.wheel_speed_max
+    right = np.clip(sp[:, 0] + sp[:, 1] * half, -vmax, vmax)
+    left = np.clip(sp[:, 0] - sp[:, 1] * half, -vmax, vmax)
+    return 0.5 * (right + left), (right - left) / (2.0 * half)
 
 
 def _is_numeric(value: object) -> bool:

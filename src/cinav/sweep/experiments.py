@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from cinav.egomotion.evaluate import METHOD_ROWS
 from cinav.errors import ConfigError
 
 __all__ = [
@@ -462,19 +463,7 @@ EXPERIMENTS: dict[str, Experiment] = {
                 "method",
                 "str",
                 "es",
-                choices=(
-                    "es",
-                    "es-mean",
-                    "besl",
-                    "zinsser",
-                    "jost",
-                    "chow",
-                    "p2pl",
-                    "p2pl+odometry",
-                    "es-p2pl",
-                    "es-p2pl+odometry",
-                    "p2pl+odometry+walls",
-                ),
+                choices=tuple(METHOD_ROWS),
             ),
             Param("fitness", "str", "median", choices=("median", "mean")),
             Param("codebook", "int", 100, minimum=3, help="Neural Gas codevectors"),
