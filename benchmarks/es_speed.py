@@ -37,9 +37,9 @@ from _common import (
     standard_main,
     time_call,
 )
+from cinav._checks import check_random_state
 from cinav.egomotion.evolution_strategy import apply_transform, es_register
 from cinav.egomotion.neural_gas import NeuralGas, quantization_error
-from cinav.lattice._validation import check_random_state
 
 GOAL_FPS = 25.0
 GOAL_NG_S = 0.012

@@ -63,14 +63,13 @@ Decisions where the text leaves a choice
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial import cKDTree
 
+from cinav._checks import as_real_array, check_int, check_positive, check_random_state
 from cinav.errors import ConfigError, InputError
-from cinav.lattice._validation import as_real_array, check_positive, check_random_state
 
 __all__ = [
     "BACKENDS",
@@ -276,12 +275,6 @@ def crossover(p1: np.ndarray, p2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return o1, o2
 
 
-def _check_int(name: str, value: object, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
-        raise ConfigError(f"{name}: expected an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
 def _check_dof(dof: object) -> int:
     if isinstance(dof, bool) or dof not in (3, 6):
         raise ConfigError(f"dof: expected 3 (planar) or 6, got {dof!r}")
@@ -440,9 +433,9 @@ def es_register(
                 f"target_cloud: expected {src.shape[1]} columns like source, got {cloud.shape}"
             )
     sig = _check_sigma(sigma, dof)
-    n_initial = _check_int("n_initial", n_initial, 1)
-    mu = _check_int("mu", mu, 2)
-    n_offspring = _check_int("n_offspring", n_offspring, 2)
+    n_initial = check_int("n_initial", n_initial, low=1)
+    mu = check_int("mu", mu, low=2)
+    n_offspring = check_int("n_offspring", n_offspring, low=2)
     if n_offspring % 2:
         raise ConfigError(
             f"n_offspring: expected an even number (two per couple), got {n_offspring}"
@@ -451,7 +444,7 @@ def es_register(
         raise ConfigError(f"mu: expected at most n_initial={n_initial}, got {mu}")
     delta = check_positive("delta", delta)
     theta_tol = check_positive("theta_tol", theta_tol)
-    max_generations = _check_int("max_generations", max_generations, 0)
+    max_generations = check_int("max_generations", max_generations, low=0)
     h0 = np.zeros(dof) if initial is None else np.asarray(initial, dtype=float)
     if h0.shape != (dof,) or not np.all(np.isfinite(h0)):
         raise ConfigError(f"initial: expected {dof} finite values, got {initial!r}")

@@ -28,18 +28,11 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
+from cinav._checks import check_random_state
 from cinav.egomotion.icp import RegistrationResult, _check_clouds
 from cinav.errors import ConfigError, InputError
 
 __all__ = ["chow_dynamic_ga"]
-
-
-def _rng(random_state) -> np.random.Generator:
-    if isinstance(random_state, np.random.Generator):
-        return random_state
-    if random_state is None or isinstance(random_state, (numbers.Integral, np.integer)):
-        return np.random.default_rng(random_state)
-    raise ConfigError(f"random_state: expected None, an int or a Generator, got {random_state!r}")
 
 
 def _transforms(pop: np.ndarray, d: int, planar: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -145,7 +138,7 @@ def chow_dynamic_ga(
     if mid.shape != (n_genes,):
         raise InputError(f"center: expected shape ({n_genes},), got {mid.shape}")
 
-    rng = _rng(random_state)
+    rng = check_random_state(random_state)
     tree = cKDTree(tgt)
     pts = src if len(src) <= sample else src[rng.choice(len(src), size=sample, replace=False)]
 

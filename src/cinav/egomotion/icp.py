@@ -40,8 +40,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
+from cinav._checks import as_real_array
 from cinav.errors import ConfigError, InputError
-from cinav.lattice._validation import as_real_array
 
 __all__ = [
     "RegistrationResult",

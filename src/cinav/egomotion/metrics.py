@@ -32,8 +32,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from cinav._checks import as_real_array
 from cinav.errors import InputError
-from cinav.lattice._validation import as_real_array
 
 __all__ = [
     "absolute_trajectory_error",

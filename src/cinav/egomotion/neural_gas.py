@@ -37,8 +37,8 @@ import numpy as np
 from sklearn.base import BaseEstimator
 from sklearn.cluster import KMeans
 
+from cinav._checks import as_real_array, check_random_state
 from cinav.errors import ConfigError, InputError
-from cinav.lattice._validation import as_real_array, check_random_state
 
 __all__ = ["KMeansCodebook", "NeuralGas", "neural_gas", "quantization_error"]
 

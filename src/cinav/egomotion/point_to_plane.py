@@ -25,9 +25,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from cinav._checks import as_real_array
 from cinav.egomotion.icp import RegistrationResult
 from cinav.errors import ConfigError, InputError
-from cinav.lattice._validation import as_real_array
 
 __all__ = [
     "PointToPlaneConfig",

@@ -21,8 +21,8 @@ import numbers
 import numpy as np
 from sklearn.base import BaseEstimator
 
+from cinav._checks import as_real_array, check_random_state
 from cinav.errors import ConfigError
-from cinav.lattice._validation import as_real_array, check_random_state
 
 __all__ = ["SOM", "som"]
 

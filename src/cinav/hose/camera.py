@@ -26,9 +26,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from cinav._checks import check_random_state
 from cinav.errors import ConfigError, InputError
 from cinav.hose.state import HoseGeometry, HoseState
-from cinav.lattice._validation import check_random_state
 
 __all__ = [
     "OverheadCamera",

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cinav._checks import check_int, check_real
 from cinav.errors import ConfigError, InputError
 from cinav.hose.radio import (
     COMMANDS,
@@ -56,21 +57,6 @@ UNSEEN_RULES = ("hold", "stop", "cruise")
 def wrap_angle(a: float) -> float:
     """``a`` wrapped into [-π, π)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
-def _real(name: str, value: object, *, low: float = 0.0, high: float = math.inf) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ConfigError(f"{name}: expected a real number, got {value!r}")
-    v = float(value)
-    if not (math.isfinite(v) and low <= v <= high):
-        raise ConfigError(f"{name}: expected a finite number in [{low}, {high}], got {value!r}")
-    return v
-
-
-def _int(name: str, value: object, *, low: int = 0) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
-        raise ConfigError(f"{name}: expected an int >= {low}, got {value!r}")
-    return int(value)
 
 
 @dataclass(frozen=True)
@@ -155,15 +141,15 @@ class ControlParams:
     segment_length_m: float = 1.0
 
     def __post_init__(self) -> None:
-        lo = _real("stretched_max", self.stretched_max)
-        hi = _real("shrunk_min", self.shrunk_min)
+        lo = check_real("stretched_max", self.stretched_max)
+        hi = check_real("shrunk_min", self.shrunk_min)
         if not lo < hi:
             raise ConfigError(
                 f"stretched_max, shrunk_min: expected stretched_max < shrunk_min, got {lo} and {hi}"
             )
-        stop = _real("speed_stop", self.speed_stop, high=0.5)
-        cruise = _real("speed_cruise", self.speed_cruise, high=0.5)
-        fast = _real("speed_fast", self.speed_fast, high=0.5)
+        stop = check_real("speed_stop", self.speed_stop, high=0.5)
+        cruise = check_real("speed_cruise", self.speed_cruise, high=0.5)
+        fast = check_real("speed_fast", self.speed_fast, high=0.5)
         if not stop <= cruise <= fast:
             raise ConfigError(
                 "speed_stop, speed_cruise, speed_fast: expected stop <= cruise <= fast (m/s), "
@@ -175,15 +161,15 @@ class ControlParams:
             )
         if self.unseen not in UNSEEN_RULES:
             raise ConfigError(f"unseen: expected one of {UNSEEN_RULES}, got {self.unseen!r}")
-        _int("unseen_hold_frames", self.unseen_hold_frames)
-        _real("heading_gain", self.heading_gain)
-        _real("max_yaw_rate", self.max_yaw_rate, high=10.0)
-        _real("heading_deadband_deg", self.heading_deadband_deg, high=180.0)
-        _int("refresh_frames", self.refresh_frames)
-        if _real("frame_period_s", self.frame_period_s) == 0.0:
+        check_int("unseen_hold_frames", self.unseen_hold_frames)
+        check_real("heading_gain", self.heading_gain)
+        check_real("max_yaw_rate", self.max_yaw_rate, high=10.0)
+        check_real("heading_deadband_deg", self.heading_deadband_deg, high=180.0)
+        check_int("refresh_frames", self.refresh_frames)
+        if check_real("frame_period_s", self.frame_period_s) == 0.0:
             raise ConfigError("frame_period_s: expected a period > 0 s, got 0")
-        _real("fast_min_chord", self.fast_min_chord, high=1.0)
-        if _real("segment_length_m", self.segment_length_m) == 0.0:
+        check_real("fast_min_chord", self.fast_min_chord, high=1.0)
+        if check_real("segment_length_m", self.segment_length_m) == 0.0:
             raise ConfigError("segment_length_m: expected a length > 0 m, got 0")
 
     def speed(self, level: str) -> float:
@@ -271,7 +257,7 @@ class ScriptedHand:
                 "waypoints: expected finite (time_s, heading_rad) pairs with times >= 0 and "
                 f"strictly increasing, got {waypoints!r}"
             )
-        self.initial_heading = _real("initial_heading", initial_heading, low=-math.inf)
+        self.initial_heading = check_real("initial_heading", initial_heading, low=-math.inf)
         self.waypoints = np.zeros((0, 2)) if arr is None else arr
         self.interpolate = bool(interpolate)
 
@@ -333,7 +319,7 @@ class Controller:
         self.params = ControlParams() if params is None else params
         if not isinstance(self.params, ControlParams):
             raise ConfigError(f"params: expected a ControlParams, got {params!r}")
-        self.n_robots = _int("n_robots", n_robots, low=2)
+        self.n_robots = check_int("n_robots", n_robots, low=2)
         if self.n_robots > 9:
             raise ConfigError(f"n_robots: expected at most 9 (radio ids '1'-'9'), got {n_robots}")
         self.hand = ScriptedHand() if hand is None else hand
@@ -510,7 +496,7 @@ class RobotFirmware:
         self.params = ControlParams() if params is None else params
         self.receiver = Receiver(robot_id, check=check)
         self.robot_id = self.receiver.robot_id
-        self.track_m = _real("track_m", track_m, low=1e-3, high=10.0)
+        self.track_m = check_real("track_m", track_m, low=1e-3, high=10.0)
         self.level = "stop"
         self.target_heading: float | None = None
         self.wheels: tuple[float, float] | None = None

@@ -57,9 +57,10 @@ from typing import Any
 
 import numpy as np
 
+from cinav._checks import check_random_state, check_real
 from cinav.errors import ConfigError, InputError
 from cinav.hose.camera import OverheadCamera, render, render_overlay
-from cinav.hose.control import Controller, ControlParams, RobotFirmware, ScriptedHand, _real
+from cinav.hose.control import Controller, ControlParams, RobotFirmware, ScriptedHand
 from cinav.hose.metrics import EpisodeMetrics
 from cinav.hose.perception import PerceptionParams, perceive, true_curvature
 from cinav.hose.physics import HoseSimulator, PhysicsParams
@@ -151,9 +152,9 @@ class EpisodeConfig:
     settle_s: float = 2.0
 
     def __post_init__(self) -> None:
-        dt = _real("dt", self.dt, low=1e-4, high=0.05)
-        hz = _real("camera_hz", self.camera_hz, low=0.1, high=1000.0)
-        fw = _real("firmware_period_s", self.firmware_period_s, low=dt, high=10.0)
+        dt = check_real("dt", self.dt, low=1e-4, high=0.05)
+        hz = check_real("camera_hz", self.camera_hz, low=0.1, high=1000.0)
+        fw = check_real("firmware_period_s", self.firmware_period_s, low=dt, high=10.0)
         if dt <= 0 or hz <= 0:
             raise ConfigError(f"dt, camera_hz: expected numbers > 0, got {self.dt}, {hz}")
         for name, ratio in (
@@ -162,14 +163,14 @@ class EpisodeConfig:
         ):
             if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
                 raise ConfigError(f"{name}: expected a whole number >= 1, got {ratio:.6g}")
-        _real("goal_x", self.goal_x, low=-math.inf)
-        if _real("time_limit_s", self.time_limit_s) <= 0:
+        check_real("goal_x", self.goal_x, low=-math.inf)
+        if check_real("time_limit_s", self.time_limit_s) <= 0:
             raise ConfigError(f"time_limit_s: expected a number > 0, got {self.time_limit_s!r}")
-        _real("loss", self.loss, high=1.0)
-        _real("corruption", self.corruption, high=1.0)
-        _real("latency_s", self.latency_s, high=10.0)
-        _real("settle_s", self.settle_s, high=60.0)
-        if _real("record_every_s", self.record_every_s) <= 0:
+        check_real("loss", self.loss, high=1.0)
+        check_real("corruption", self.corruption, high=1.0)
+        check_real("latency_s", self.latency_s, high=10.0)
+        check_real("settle_s", self.settle_s, high=60.0)
+        if check_real("record_every_s", self.record_every_s) <= 0:
             raise ConfigError(f"record_every_s: expected a number > 0, got {self.record_every_s}")
         if not isinstance(self.control, ControlParams):
             raise ConfigError(f"control: expected a ControlParams, got {self.control!r}")
@@ -424,21 +425,6 @@ def _backends(config: EpisodeConfig):
     return sim_cls, render_fn
 
 
-def _generator(seed: Any) -> np.random.Generator:
-    if isinstance(seed, np.random.Generator):
-        return seed
-    if isinstance(seed, bool):
-        raise ConfigError(
-            f"seed: expected an int >= 0, a sequence of them or a Generator, got {seed!r}"
-        )
-    try:
-        return np.random.default_rng(seed)
-    except (TypeError, ValueError):
-        raise ConfigError(
-            f"seed: expected an int >= 0, a sequence of them or a Generator, got {seed!r}"
-        ) from None
-
-
 def run_episode(config: EpisodeConfig | None = None, seed: Any = 0) -> EpisodeResult:
     """Run one closed-loop episode of the hose transport (thesis 4.2.1, figure 4.5).
 
@@ -470,7 +456,7 @@ def run_episode(config: EpisodeConfig | None = None, seed: Any = 0) -> EpisodeRe
     if not isinstance(cfg, EpisodeConfig):
         raise ConfigError(f"config: expected an EpisodeConfig, got {type(cfg).__name__}")
     sim_cls, render_fn = _backends(cfg)
-    gen = _generator(seed)
+    gen = check_random_state(seed, "seed")
     s_start, s_sim, s_chan, s_render = (int(s) for s in gen.integers(0, 2**63 - 1, 4))
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
@@ -775,14 +761,14 @@ def episode_gif(result: EpisodeResult, *, scale: float = 0.5, fps: float | None 
     frames = result.frames_recorded
     if not frames:
         raise ConfigError("result: no recorded frames; run the episode with record_frames=True")
-    scale = _real("scale", scale, low=0.05, high=1.0)
+    scale = check_real("scale", scale, low=0.05, high=1.0)
     h, w = frames[0][1].shape[:2]
     size = (max(1, int(w * scale)), max(1, int(h * scale)))
     images = [Image.fromarray(img).resize(size, Image.Resampling.BILINEAR) for _, img in frames]
     if fps is None:
         dt = frames[1][0] - frames[0][0] if len(frames) > 1 else 1.0
         fps = 4.0 / max(dt, 1e-3)
-    duration = round(1000.0 / _real("fps", fps, low=0.1, high=100.0))
+    duration = round(1000.0 / check_real("fps", fps, low=0.1, high=100.0))
     buf = io.BytesIO()
     images[0].save(
         buf, format="GIF", save_all=True, append_images=images[1:], duration=duration, loop=0

@@ -29,11 +29,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cinav._checks import check_random_state
 from cinav.errors import ConfigError, InputError
 from cinav.hose.camera import OverheadCamera, drawable_state, hose_heights
 from cinav.hose.physics import HoseSimulator, PhysicsParams, wheel_limited_setpoints
 from cinav.hose.state import HoseGeometry, HoseState
-from cinav.lattice._validation import check_random_state
 
 __all__ = [
     "MujocoHoseSimulator",

@@ -55,9 +55,9 @@ from dataclasses import dataclass, fields
 import numpy as np
 from scipy.linalg import lapack
 
+from cinav._checks import check_random_state
 from cinav.errors import ConfigError, InputError
 from cinav.hose.state import HoseState
-from cinav.lattice._validation import check_random_state
 
 __all__ = ["HoseSimulator", "PhysicsParams", "wheel_limited_setpoints"]
 

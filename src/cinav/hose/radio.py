@@ -40,8 +40,8 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from cinav._checks import check_random_state
 from cinav.errors import ConfigError, InputError
-from cinav.lattice._validation import check_random_state
 
 __all__ = [
     "COMMANDS",

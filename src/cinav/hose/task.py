@@ -41,10 +41,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from cinav._checks import check_random_state
 from cinav.errors import ConfigError
 from cinav.hose.metrics import floor_curvature, hose_self_crossings
 from cinav.hose.state import HoseGeometry, HoseState
-from cinav.lattice._validation import check_random_state
 
 __all__ = ["StartLimits", "TaskParams", "goal_reached", "random_start", "settle"]
 

@@ -9,9 +9,9 @@ from typing import Literal
 
 import numpy as np
 
+from cinav._checks import as_real_array
 from cinav.errors import ConfigError, InputError
 from cinav.lattice import _kernels
-from cinav.lattice._validation import as_real_array
 
 __all__ = ["lattice_memories", "max_product", "min_product"]
 

@@ -58,8 +58,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from sklearn.base import BaseEstimator
 
+from cinav._checks import as_real_array, check_positive, check_random_state
 from cinav.errors import ConfigError, InputError
-from cinav.lattice._validation import as_real_array, check_positive, check_random_state
 from cinav.lattice.algebra import lattice_memories
 from cinav.lattice.independence import _default_atol, lattice_dependent_mask
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cinav.lattice._validation import as_real_array, check_positive
+from cinav._checks import as_real_array, check_positive
 
 __all__ = [
     "is_lattice_independent",

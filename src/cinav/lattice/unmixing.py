@@ -10,8 +10,8 @@ import scipy.linalg
 from scipy.optimize import nnls
 from sklearn.base import BaseEstimator, TransformerMixin
 
+from cinav._checks import as_real_array
 from cinav.errors import ConfigError, InputError
-from cinav.lattice._validation import as_real_array
 
 __all__ = ["METHODS", "ConvexCoordinates", "unmix"]
 

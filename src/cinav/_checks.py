@@ -1,14 +1,26 @@
-"""Argument checks shared by the lattice modules (private)."""
+"""Argument checks shared by every part of cinav (private): one home for them.
+
+Arrays (:func:`as_real_array`), scalars (:func:`check_real`, :func:`check_int`,
+:func:`check_positive`) and random state (:func:`check_random_state`). Each raises the
+:class:`~cinav.errors.CinavError` family with the argument's name and what was expected.
+"""
 
 from __future__ import annotations
 
+import math
 import numbers
 
 import numpy as np
 
 from cinav.errors import ConfigError, InputError
 
-__all__ = ["as_real_array", "check_positive", "check_random_state"]
+__all__ = [
+    "as_real_array",
+    "check_int",
+    "check_positive",
+    "check_random_state",
+    "check_real",
+]
 
 
 def as_real_array(
@@ -78,12 +90,44 @@ def check_positive(name: str, value: object, *, allow_zero: bool = True) -> floa
     return v
 
 
-def check_random_state(random_state: object) -> np.random.Generator:
-    """Build a :class:`numpy.random.Generator` from ``None``, an int or a Generator."""
-    if random_state is None or isinstance(random_state, numbers.Integral):
-        return np.random.default_rng(random_state)
+def check_real(name: str, value: object, *, low: float = 0.0, high: float = math.inf) -> float:
+    """Return ``value`` as a float, checking that it is a finite number in ``[low, high]``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ConfigError(f"{name}: expected a real number, got {value!r}")
+    v = float(value)
+    if not (math.isfinite(v) and low <= v <= high):
+        raise ConfigError(f"{name}: expected a finite number in [{low}, {high}], got {value!r}")
+    return v
+
+
+def check_int(name: str, value: object, *, low: int = 0) -> int:
+    """Return ``value`` as an int, checking that it is an integer ``>= low`` (not a bool)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
+        raise ConfigError(f"{name}: expected an integer >= {low}, got {value!r}")
+    return int(value)
+
+
+def check_random_state(random_state: object, name: str = "random_state") -> np.random.Generator:
+    """Build a :class:`numpy.random.Generator` from ``None``, a seed or a Generator.
+
+    A seed is a non-negative int or a sequence of them (numpy's ``SeedSequence`` entropy);
+    a bool is refused.
+    """
     if isinstance(random_state, np.random.Generator):
         return random_state
+    if isinstance(random_state, bool) or (
+        isinstance(random_state, numbers.Integral) and random_state < 0
+    ):
+        raise ConfigError(
+            f"{name}: expected None, an int >= 0 or a numpy.random.Generator, got {random_state!r}"
+        )
+    if random_state is None or isinstance(random_state, numbers.Integral):
+        return np.random.default_rng(random_state)
+    if isinstance(random_state, (list, tuple)) and all(
+        isinstance(v, numbers.Integral) and not isinstance(v, bool) and v >= 0
+        for v in random_state
+    ):
+        return np.random.default_rng(list(random_state))
     raise ConfigError(
-        f"random_state: expected None, an int or a numpy.random.Generator, got {random_state!r}"
+        f"{name}: expected None, an int >= 0 or a numpy.random.Generator, got {random_state!r}"
     )
