@@ -1,0 +1,217 @@
+"""Configs that round-trip: one home for turning a frozen config dataclass into a dict and back.
+
+Every part's config (:class:`~cinav.egomotion.pipeline.EgomotionConfig`,
+:class:`~cinav.hose.episode.EpisodeConfig`, the places protocols' configs, …) is a frozen
+dataclass whose ``__post_init__`` checks its values. :class:`Config` gives it
+
+- ``to_dict()``: plain JSON/YAML-ready values (nested configs as dicts, tuples as lists);
+- ``from_dict(d)``: the inverse; an unknown key, a missing nested mapping or a value of the
+  wrong kind is a :class:`~cinav.errors.ConfigError` naming the key, and the values go through
+  the class's own checks.
+
+:func:`load_config` reads a YAML or JSON file into a config, and :func:`save_config` writes
+one atomically, so that ``cinav … --config FILE`` reproduces the run that wrote ``FILE``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import types
+import typing
+from pathlib import Path
+from typing import Any, TypeVar, Union
+
+from cinav.errors import ConfigError
+
+__all__ = [
+    "Config",
+    "config_from_dict",
+    "config_to_dict",
+    "load_config",
+    "read_mapping",
+    "save_config",
+]
+
+C = TypeVar("C")
+
+_MAX_CONFIG_BYTES = 1 << 20  # a config is a few hundred bytes; refuse a runaway file
+
+
+class Config:
+    """Mixin for frozen config dataclasses: ``to_dict``/``from_dict`` that round-trip."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """The config as plain values (nested configs as dicts, tuples as lists)."""
+        return config_to_dict(self)
+
+    @classmethod
+    def from_dict(cls: type[C], data: typing.Mapping[str, Any], *, name: str = "config") -> C:
+        """Build the config from :meth:`to_dict`'s output (or a subset: the rest default).
+
+        Raises
+        ------
+        ConfigError
+            On an unknown key, a value of the wrong kind, or a value the class's checks refuse;
+            the message names the key (``name.key``).
+        """
+        return config_from_dict(cls, data, name=name)
+
+
+def config_to_dict(config: Any) -> dict[str, Any]:
+    """Plain values of a config dataclass, recursively (tuples become lists)."""
+    if not dataclasses.is_dataclass(config) or isinstance(config, type):
+        raise ConfigError(f"expected a config dataclass instance, got {type(config).__name__}")
+    return {f.name: _plain(getattr(config, f.name)) for f in dataclasses.fields(config)}
+
+
+def _plain(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return config_to_dict(value)
+    if isinstance(value, (tuple, list)):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if hasattr(value, "item") and callable(value.item) and getattr(value, "ndim", 1) == 0:
+        return value.item()  # numpy scalars
+    if hasattr(value, "tolist") and callable(value.tolist):
+        return value.tolist()
+    return value
+
+
+def config_from_dict(cls: type[C], data: Any, *, name: str = "config") -> C:
+    """Build the config dataclass ``cls`` from a mapping (see :meth:`Config.from_dict`)."""
+    if not dataclasses.is_dataclass(cls):
+        raise ConfigError(f"{name}: {cls!r} is not a config dataclass")
+    if not isinstance(data, typing.Mapping):
+        raise ConfigError(
+            f"{name}: expected a mapping of {cls.__name__} fields, got {type(data).__name__}"
+        )
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    unknown = [str(k) for k in data if k not in fields]
+    if unknown:
+        raise ConfigError(
+            f"{name}: unknown key(s) {', '.join(sorted(unknown))} for {cls.__name__}; "
+            f"expected some of {', '.join(fields)}"
+        )
+    try:
+        hints = typing.get_type_hints(cls)
+    except Exception:  # an annotation that does not resolve: take the values as given
+        hints = {}
+    kwargs = {
+        key: _coerce(hints.get(key), value, f"{name}.{key}") for key, value in data.items()
+    }
+    try:
+        return cls(**kwargs)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{name}: {exc}") from None
+
+
+def _coerce(hint: Any, value: Any, name: str) -> Any:
+    """Turn plain YAML/JSON values back into what the field holds (configs, tuples)."""
+    if hint is None:
+        return value
+    origin = typing.get_origin(hint)
+    if origin is Union or (hasattr(types, "UnionType") and origin is types.UnionType):
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        if value is None:
+            return None
+        for arg in args:  # the first config or tuple member that takes the value
+            if dataclasses.is_dataclass(arg) and isinstance(value, typing.Mapping):
+                return config_from_dict(arg, value, name=name)
+            if typing.get_origin(arg) is tuple and isinstance(value, (list, tuple)):
+                return _coerce(arg, value, name)
+        return value
+    if dataclasses.is_dataclass(hint) and isinstance(hint, type):
+        if isinstance(value, hint):
+            return value
+        return config_from_dict(hint, value, name=name)
+    if origin is tuple and isinstance(value, (list, tuple)):
+        args = typing.get_args(hint)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_coerce(args[0], v, f"{name}[{i}]") for i, v in enumerate(value))
+        if args and len(args) == len(value):
+            return tuple(_coerce(a, v, f"{name}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+        return tuple(value)
+    if hint is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)  # YAML's "1" for a float field
+    return value
+
+
+def load_config(path: str | os.PathLike[str], cls: type[C], **overrides: Any) -> C:
+    """Read a config of class ``cls`` from a YAML or JSON file, then apply ``overrides``.
+
+    The file holds a mapping of the config's fields (what :func:`save_config` writes); a
+    mapping with a single key ``config`` holding that mapping is accepted too, so that a run's
+    summary with its config block can be fed back.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file: not found, not readable, not UTF-8, not YAML/JSON, not a mapping,
+        or a field the config refuses.
+    """
+    p = Path(path)
+    data = read_mapping(p)
+    if set(data) == {"config"} and isinstance(data["config"], typing.Mapping):
+        data = dict(data["config"])
+    data = {**data, **{k: v for k, v in overrides.items() if v is not None}}
+    return config_from_dict(cls, data, name=str(p))
+
+
+def read_mapping(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """A YAML or JSON file's top-level mapping, with a :class:`ConfigError` naming the file."""
+    p = Path(path)
+    try:
+        if p.is_dir():
+            raise ConfigError(f"{p}: is a folder; expected a YAML or JSON config file")
+        size = p.stat().st_size
+        if size > _MAX_CONFIG_BYTES:
+            raise ConfigError(f"{p}: {size} bytes; a config file is expected under 1 MiB")
+        raw = p.read_bytes()
+    except ConfigError:
+        raise
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read the config file ({exc.strerror or exc})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{p}: expected UTF-8 text, got byte 0x{raw[exc.start]:02x} at offset {exc.start}"
+        ) from None
+    data: Any
+    if p.suffix.lower() == ".json":
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ConfigError(f"{p}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    else:
+        try:
+            import yaml
+        except ImportError:  # pragma: no cover - pyyaml is a dependency
+            raise ConfigError(f"{p}: reading YAML needs PyYAML (pip install pyyaml)") from None
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"{p}: not valid YAML ({str(exc).splitlines()[0]})") from None
+        except (ValueError, TypeError, RecursionError) as exc:  # bad !!int values and the like
+            raise ConfigError(f"{p}: not valid YAML ({exc})") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{p}: expected a mapping of config fields, got {type(data).__name__}")
+    return data
+
+
+def save_config(path: str | os.PathLike[str], config: Any) -> Path:
+    """Write a config atomically as JSON (``.json``) or YAML (any other suffix)."""
+    from cinav.io.atomic import atomic_write_json, atomic_write_text
+
+    p = Path(path)
+    data = config_to_dict(config)
+    if p.suffix.lower() == ".json":
+        return atomic_write_json(p, data)
+    import yaml
+
+    return atomic_write_text(p, yaml.safe_dump(data, sort_keys=False, allow_unicode=True))
