@@ -62,13 +62,13 @@ def test_checks_of_the_class_apply():
 def test_bad_files_name_the_file(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_bytes(b"name: caf\xe9\n")
-    with pytest.raises(ConfigError, match="bad.yaml: expected UTF-8"):
+    with pytest.raises(ConfigError, match=r"bad\.yaml: expected UTF-8"):
         load_config(bad, Outer)
     bad.write_text("- 1\n- 2\n")
     with pytest.raises(ConfigError, match="expected a mapping"):
         load_config(bad, Outer)
     bad.write_text("size: !!int room\n")
-    with pytest.raises(ConfigError, match="bad.yaml: not valid YAML"):
+    with pytest.raises(ConfigError, match=r"bad\.yaml: not valid YAML"):
         load_config(bad, Outer)
     with pytest.raises(ConfigError, match="cannot read"):
         load_config(tmp_path / "missing.yaml", Outer)

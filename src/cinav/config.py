@@ -99,9 +99,7 @@ def config_from_dict(cls: type[C], data: Any, *, name: str = "config") -> C:
         hints = typing.get_type_hints(cls)
     except Exception:  # an annotation that does not resolve: take the values as given
         hints = {}
-    kwargs = {
-        key: _coerce(hints.get(key), value, f"{name}.{key}") for key, value in data.items()
-    }
+    kwargs = {key: _coerce(hints.get(key), value, f"{name}.{key}") for key, value in data.items()}
     try:
         return cls(**kwargs)
     except ConfigError:
@@ -134,7 +132,10 @@ def _coerce(hint: Any, value: Any, name: str) -> Any:
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_coerce(args[0], v, f"{name}[{i}]") for i, v in enumerate(value))
         if args and len(args) == len(value):
-            return tuple(_coerce(a, v, f"{name}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+            return tuple(
+                _coerce(a, v, f"{name}[{i}]")
+                for i, (a, v) in enumerate(zip(args, value, strict=True))
+            )
         return tuple(value)
     if hint is float and isinstance(value, int) and not isinstance(value, bool):
         return float(value)  # YAML's "1" for a float field
