@@ -122,12 +122,12 @@ def check_random_state(random_state: object, name: str = "random_state") -> np.r
             f"{name}: expected None, an int >= 0 or a numpy.random.Generator, got {random_state!r}"
         )
     if random_state is None or isinstance(random_state, numbers.Integral):
-        return np.random.default_rng(random_state)
+        return np.random.default_rng(None if random_state is None else int(random_state))
     if isinstance(random_state, (list, tuple)) and all(
-        isinstance(v, numbers.Integral) and not isinstance(v, bool) and v >= 0
+        isinstance(v, numbers.Integral) and not isinstance(v, bool) and int(v) >= 0
         for v in random_state
     ):
-        return np.random.default_rng(list(random_state))
+        return np.random.default_rng([int(v) for v in random_state])
     raise ConfigError(
         f"{name}: expected None, an int >= 0 or a numpy.random.Generator, got {random_state!r}"
     )

@@ -118,7 +118,11 @@ def _coerce(hint: Any, value: Any, name: str) -> Any:
         if value is None:
             return None
         for arg in args:  # the first config or tuple member that takes the value
-            if dataclasses.is_dataclass(arg) and isinstance(value, typing.Mapping):
+            if (
+                isinstance(arg, type)
+                and dataclasses.is_dataclass(arg)
+                and isinstance(value, typing.Mapping)
+            ):
                 return config_from_dict(arg, value, name=name)
             if typing.get_origin(arg) is tuple and isinstance(value, (list, tuple)):
                 return _coerce(arg, value, name)
@@ -128,13 +132,13 @@ def _coerce(hint: Any, value: Any, name: str) -> Any:
             return value
         return config_from_dict(hint, value, name=name)
     if origin is tuple and isinstance(value, (list, tuple)):
-        args = typing.get_args(hint)
-        if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_coerce(args[0], v, f"{name}[{i}]") for i, v in enumerate(value))
-        if args and len(args) == len(value):
+        targs = typing.get_args(hint)
+        if len(targs) == 2 and targs[1] is Ellipsis:
+            return tuple(_coerce(targs[0], v, f"{name}[{i}]") for i, v in enumerate(value))
+        if targs and len(targs) == len(value):
             return tuple(
                 _coerce(a, v, f"{name}[{i}]")
-                for i, (a, v) in enumerate(zip(args, value, strict=True))
+                for i, (a, v) in enumerate(zip(targs, value, strict=True))
             )
         return tuple(value)
     if hint is float and isinstance(value, int) and not isinstance(value, bool):

@@ -159,7 +159,7 @@ class ImageSequence:
         DatasetError
             If the frames do not all have the same size (naming the first that differs).
         """
-        frames = []
+        frames: list[np.ndarray] = []
         for path in self.paths:
             frame = load_image(path, color=self.color)
             if frames and frame.shape != frames[0].shape:

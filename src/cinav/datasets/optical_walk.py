@@ -257,7 +257,7 @@ class OpticalWalk:
         if source == "true" and travel.true_poses is None:
             raise DatasetError(f"{travel.folder}: no {TRUE_POSES_FILE} (not a simulated travel)")
         use_true = source == "true" or (source == "best" and travel.true_poses is not None)
-        poses = travel.true_poses if use_true else travel.odometry
+        poses = travel.true_poses if use_true and travel.true_poses is not None else travel.odometry
         start = self._start_in_plan(travel.name)
         if start is None:
             return np.array(poses[:, :2], dtype=np.float64)

@@ -79,6 +79,7 @@ class RosbagDepthSequence:
 def _image(msg, where: str) -> np.ndarray:
     enc = msg.encoding.lower()
     raw = np.asarray(msg.data, dtype=np.uint8)
+    dt: np.dtype
     if enc in ("16uc1", "mono16"):
         dt = np.dtype(">u2" if msg.is_bigendian else "<u2")
         a = raw.view(dt).reshape(msg.height, -1)[:, : msg.width].astype(np.float64) / 1000.0

@@ -13,7 +13,7 @@ try:  # numba is an optional extra
 
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover - exercised when the extra is absent
-    numba = None
+    numba = None  # type: ignore[assignment]
     HAVE_NUMBA = False
 
 __all__ = ["HAVE_NUMBA", "matmat_numba", "matmat_numpy", "matvec_numpy"]

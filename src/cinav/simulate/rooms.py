@@ -33,7 +33,7 @@ try:  # numba is an optional extra
 
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover
-    numba = None
+    numba = None  # type: ignore[assignment]
     HAVE_NUMBA = False
 
 __all__ = ["HAVE_NUMBA", "ROOMS", "CastResult", "Rect", "Room", "cast", "room"]
