@@ -8,6 +8,7 @@ staircase means each place is recognised steadily once reached; −1 marks "none
 from __future__ import annotations
 
 import io
+import sys
 from collections.abc import Sequence
 
 import numpy as np
@@ -49,16 +50,18 @@ def plot_staircase(
 
 def staircase_figure(panels: Sequence[tuple[str, Sequence[int], Sequence[int] | None]], *,
                      ylabel: str = "recognised position", ncols: int = 3):  # fmt: skip
-    """A figure with one staircase panel per ``(title, recognised, truth)``."""
-    import matplotlib
+    """A figure with one staircase panel per ``(title, recognised, truth)``.
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    A plain :class:`matplotlib.figure.Figure`, not a pyplot one: no backend is chosen and
+    nothing is registered with pyplot, so drawing it changes no process-wide state.
+    """
+    from matplotlib.figure import Figure
 
     n = max(1, len(panels))
     ncols = min(ncols, n)
     nrows = int(np.ceil(n / ncols))
-    fig, axes = plt.subplots(nrows, ncols, figsize=(4.2 * ncols, 2.8 * nrows), squeeze=False)
+    fig = Figure(figsize=(4.2 * ncols, 2.8 * nrows))
+    axes = fig.subplots(nrows, ncols, squeeze=False)
     for ax, (title, rec, truth) in zip(axes.ravel(), panels, strict=False):
         plot_staircase(ax, rec, truth=truth, title=title, ylabel=ylabel)
     for ax in axes.ravel()[len(panels) :]:
@@ -68,10 +71,14 @@ def staircase_figure(panels: Sequence[tuple[str, Sequence[int], Sequence[int] | 
 
 
 def png_bytes(fig, *, dpi: int = 110) -> bytes:
-    """Render ``fig`` to PNG bytes and close it (deterministic metadata)."""
-    import matplotlib.pyplot as plt
+    """Render ``fig`` to PNG bytes (deterministic metadata).
 
+    A figure made with pyplot is closed afterwards (pyplot would keep it alive); a plain
+    :class:`~matplotlib.figure.Figure` needs no closing, and pyplot is not imported for it.
+    """
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
-    plt.close(fig)
+    plt = sys.modules.get("matplotlib.pyplot")
+    if plt is not None:
+        plt.close(fig)
     return buf.getvalue()
