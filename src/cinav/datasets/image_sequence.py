@@ -22,6 +22,7 @@ Decisions:
 
 from __future__ import annotations
 
+import io
 import operator
 import os
 import re
@@ -29,9 +30,9 @@ from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, UnidentifiedImageError
 
 from cinav.errors import DatasetError, InputError
+from cinav.io.files import MAX_IMAGE_PIXELS, open_image, read_text
 
 __all__ = [
     "IMAGE_EXTENSIONS",
@@ -52,6 +53,9 @@ POSITION_FILES: tuple[str, ...] = ("gp_pos.csv", "positions.csv")
 
 _DIGITS = re.compile(r"(\d+)", re.ASCII)
 _SIXTEEN_BIT = frozenset({"I;16", "I;16L", "I;16B", "I;16N"})
+_EXPECTED = (
+    f"an 8- or 16-bit image of at most {MAX_IMAGE_PIXELS} pixels (PNG, JPEG, BMP, PGM, TIFF)"
+)
 
 
 def natural_key(name: str) -> tuple:
@@ -144,11 +148,8 @@ class ImageSequence:
         if not self.paths:
             raise DatasetError(f"{self.folder}: the sequence {self.name!r} has no frames")
         path = self.paths[0]
-        try:
-            with Image.open(path) as image:
-                width, height = image.size
-        except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as exc:
-            raise DatasetError(f"{path}: cannot read the image ({exc})") from exc
+        with open_image(path, what=_EXPECTED) as image:
+            width, height = image.size
         return (height, width, 3) if self.color else (height, width)
 
     def to_array(self) -> np.ndarray:
@@ -348,22 +349,19 @@ def load_image(path: str | os.PathLike[str], *, color: bool = False) -> np.ndarr
         Naming the file, if it is missing, unreadable, or a 32-bit integer or float image.
     """
     path = Path(path)
-    try:
-        with Image.open(path) as image:
-            mode = image.mode
-            if mode in _SIXTEEN_BIT:
-                gray = (np.array(image, dtype=np.uint16) >> 8).astype(np.uint8)
-                return np.repeat(gray[..., None], 3, axis=2) if color else gray
-            if mode in ("I", "F"):
-                kind = "32-bit integer" if mode == "I" else "floating-point"
-                raise DatasetError(
-                    f"{path}: {kind} image (Pillow mode {mode!r}); expected 8- or 16-bit pixels"
-                )
-            return np.array(image.convert("RGB" if color else "L"), dtype=np.uint8)
-    except FileNotFoundError:
-        raise DatasetError(f"{path}: image file missing") from None
-    except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as exc:
-        raise DatasetError(f"{path}: cannot read the image ({exc})") from exc
+    if not path.exists() and not path.is_symlink():
+        raise DatasetError(f"{path}: image file missing")
+    with open_image(path, what=_EXPECTED) as image:
+        mode = image.mode
+        if mode in _SIXTEEN_BIT:
+            gray = (np.array(image, dtype=np.uint16) >> 8).astype(np.uint8)
+            return np.repeat(gray[..., None], 3, axis=2) if color else gray
+        if mode in ("I", "F"):
+            kind = "32-bit integer" if mode == "I" else "floating-point"
+            raise DatasetError(
+                f"{path}: {kind} image (Pillow mode {mode!r}); expected 8- or 16-bit pixels"
+            )
+        return np.array(image.convert("RGB" if color else "L"), dtype=np.uint8)
 
 
 def read_image_sequence(
@@ -546,12 +544,15 @@ def _read_positions(parent: Path, n_frames: int) -> np.ndarray | None:
             break
     else:
         return None
+    expected = "one row of comma-separated numbers per frame"
+    text = read_text(path, what=expected)
     try:
-        positions = np.loadtxt(path, delimiter=",", ndmin=2, dtype=np.float64)
+        positions = np.loadtxt(io.StringIO(text), delimiter=",", ndmin=2, dtype=np.float64)
     except ValueError as exc:
-        raise DatasetError(
-            f"{path}: expected one row of comma-separated numbers per frame ({exc})"
-        ) from exc
+        raise DatasetError(f"{path}: expected {expected} ({exc})") from None
+    if not np.isfinite(positions).all():
+        row = int(np.flatnonzero(~np.isfinite(positions).all(axis=1))[0]) + 1
+        raise DatasetError(f"{path}: row {row} holds NaN or infinity; expected finite numbers")
     if len(positions) != n_frames:
         raise DatasetError(
             f"{path}: {len(positions)} rows, but the traversals have {n_frames} frames each"

@@ -40,10 +40,11 @@ from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, UnidentifiedImageError
+from PIL import Image
 
 from cinav.errors import DatasetError, InputError
 from cinav.io.atomic_folder import atomic_folder, write_file_synced
+from cinav.io.files import MAX_TEXT_BYTES, open_image, read_bytes, read_text
 
 __all__ = [
     "FRAME_SHAPE",
@@ -71,6 +72,12 @@ _IMAGE_RE = re.compile(r"imagen_(\d+)\.bmp", re.IGNORECASE | re.ASCII)
 _TRAVEL_RE = re.compile(r"\d\d", re.ASCII)
 _NUMBER_RE = re.compile(r"#?(\d+)", re.ASCII)
 _POSE_FIELDS = "'#image x y θ' (image number, x mm, y mm, θ degrees)"
+#: Bounds of a pose file's values: a robot's walk spans metres, not 10 km (x, y in mm); the
+#: heading may be unwrapped over many turns, but not over a million degrees.
+_MAX_POSITION_MM = 1e7
+_MAX_ANGLE_DEG = 1e6
+#: A 628×242 8-bit BMP with its palette is 153 KB; a travel frame of more is not one.
+_MAX_FRAME_BYTES = 16 << 20
 
 
 def image_file_name(number: int) -> str:
@@ -561,11 +568,7 @@ def _format_poses(numbers: Iterable[int], poses: np.ndarray) -> bytes:
 
 def _read_pose_file(path: Path) -> tuple[list[int], np.ndarray]:
     """Image numbers and (n, 3) poses of a ``posiciones.txt``-style file, validated."""
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise DatasetError(f"{path}: cannot read ({exc.strerror or exc})") from exc
-    text = raw.decode("utf-8-sig", errors="replace")
+    text = read_text(path, what=f"a pose file {_POSE_FIELDS}", max_bytes=MAX_TEXT_BYTES)
     numbers: list[int] = []
     linenos: list[int] = []
     poses: list[list[float]] = []
@@ -596,6 +599,12 @@ def _read_pose_file(path: Path) -> tuple[list[int], np.ndarray]:
                 raise DatasetError(
                     f"{where}: {label} must be a finite number, got {field!r} "
                     f"in {_shorten(stripped)!r}"
+                )
+            bound = _MAX_ANGLE_DEG if label == "θ" else _MAX_POSITION_MM
+            if abs(value) > bound:
+                raise DatasetError(
+                    f"{where}: {label} = {field} is beyond ±{bound:g} "
+                    f"({'degrees' if label == 'θ' else 'mm, 10 km'}) in {_shorten(stripped)!r}"
                 )
             values.append(value)
         numbers.append(int(match.group(1)))
@@ -666,29 +675,23 @@ def _bmp_bits_per_pixel(data: bytes) -> int | None:
 
 def _read_frame(path: Path) -> np.ndarray:
     """Read one travel frame, checking that it is an 8-bit grayscale 628×242 BMP."""
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise DatasetError(
-            f"{path}: image file missing (it was there when the travel was read)"
-        ) from None
-    except OSError as exc:
-        raise DatasetError(f"{path}: cannot read ({exc.strerror or exc})") from exc
+    if not path.exists() and not path.is_symlink():
+        raise DatasetError(f"{path}: image file missing (it was there when the travel was read)")
+    data = read_bytes(path, what=_EXPECTED_IMAGE, max_bytes=_MAX_FRAME_BYTES)
     if data[:2] != b"BM":
         raise DatasetError(
             f"{path}: not a BMP file (no 'BM' signature); expected {_EXPECTED_IMAGE}"
         )
     bits = _bmp_bits_per_pixel(data)
-    try:
-        with Image.open(io.BytesIO(data), formats=["BMP"]) as image:
-            mode, size = image.mode, image.size
-            palette = image.getpalette() if mode == "P" else None
-            if size == (FRAME_SHAPE[1], FRAME_SHAPE[0]) and bits == 8 and mode in ("L", "P"):
-                pixels = np.array(image, dtype=np.uint8)
-            else:
-                pixels = None
-    except (UnidentifiedImageError, OSError, ValueError, SyntaxError) as exc:
-        raise DatasetError(f"{path}: unreadable BMP ({exc}); expected {_EXPECTED_IMAGE}") from exc
+    with open_image(
+        io.BytesIO(data), what=_EXPECTED_IMAGE, name=f"{path}: unreadable BMP", formats=["BMP"]
+    ) as image:
+        mode, size = image.mode, image.size
+        palette = image.getpalette() if mode == "P" else None
+        if size == (FRAME_SHAPE[1], FRAME_SHAPE[0]) and bits == 8 and mode in ("L", "P"):
+            pixels = np.array(image, dtype=np.uint8)
+        else:
+            pixels = None
     if pixels is None:
         raise DatasetError(
             f"{path}: {size[0]}×{size[1]} pixels, {bits}-bit, Pillow mode {mode!r}; "

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from cinav.errors import DatasetError
+from cinav.io.files import read_text
 
 __all__ = ["read_numeric_rows"]
 
@@ -38,12 +39,9 @@ def read_numeric_rows(
         (``expected`` describes the row), non-numeric or non-finite values.
     """
     p = Path(path)
-    try:
-        text = p.read_bytes().decode("utf-8-sig")
-    except FileNotFoundError:
-        raise DatasetError(f"{p}: no such file ({expected})") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DatasetError(f"{p}: cannot read as UTF-8 text ({exc})") from exc
+    if not p.exists() and not p.is_symlink():
+        raise DatasetError(f"{p}: no such file ({expected})")
+    text = read_text(p, what=f"a text table ({expected})")
     rows: list[list[float]] = []
     lines: list[int] = []
     for lineno, line in enumerate(text.splitlines(), start=1):
