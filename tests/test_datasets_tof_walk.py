@@ -154,3 +154,31 @@ def test_index_errors(tmp_path):
     assert len(list(w)) == 2
     with pytest.raises(ValueError):
         w.distances[0, 0, 0] = 1  # read-only memmap
+
+
+def test_huge_and_non_utf8_poses_are_refused(tmp_path):
+    write_tof_walk(tmp_path / "w", **_walk(n=2))
+    pose_file = tmp_path / "w" / "posiciones.txt"
+    pose_file.write_text("0 0 0\n1e300 2 3\n")
+    with pytest.raises(DatasetError, match=r"posiciones\.txt, line 2: .* beyond ±1e7 mm"):
+        read_tof_walk(tmp_path / "w")
+    pose_file.write_bytes(b"0 0 0\n1 2 3 \xe9\n")
+    with pytest.raises(DatasetError, match="byte 0xe9 at offset 12 is not UTF-8"):
+        read_tof_walk(tmp_path / "w")
+
+
+@pytest.mark.parametrize("kind", ["folder", "fifo", "dangling"])
+def test_a_dat_that_is_not_a_file(tmp_path, kind):
+    import os
+
+    write_tof_walk(tmp_path / "w", **_walk(n=1))
+    p = tmp_path / "w" / "x.dat"
+    p.unlink()
+    if kind == "folder":
+        p.mkdir()
+    elif kind == "fifo":
+        os.mkfifo(p)
+    else:
+        os.symlink(tmp_path / "nonexistent", p)
+    with pytest.raises(DatasetError, match=r"x\.dat: (a folder|a FIFO|a dangling link|no such)"):
+        read_tof_walk(tmp_path / "w")

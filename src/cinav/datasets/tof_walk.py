@@ -40,6 +40,7 @@ import numpy as np
 from cinav.datasets.optical_walk import ODOMETRY_FILE, TRUE_POSES_FILE
 from cinav.errors import DatasetError, InputError
 from cinav.io.atomic_folder import atomic_folder, write_file_synced
+from cinav.io.files import check_regular_file
 from cinav.io.text import read_numeric_rows
 
 __all__ = [
@@ -283,8 +284,9 @@ def read_tof_walk(folder: str | os.PathLike[str]) -> TofWalk:
     arrays: dict[str, np.ndarray] = {}
     for name, (attr, dtype) in _DAT_FILES.items():
         path = root / name
-        if not path.is_file():
+        if not path.exists() and not path.is_symlink():
             raise DatasetError(f"{path}: no such file (required by the ToF walk format)")
+        check_regular_file(path, what="a .dat file of 144×176 16-bit frames (appendix E.2)")
         size = path.stat().st_size
         expected = _FRAME_BYTES * n
         if size != expected:
@@ -295,7 +297,10 @@ def read_tof_walk(folder: str | os.PathLike[str]) -> TofWalk:
         if n == 0:
             arrays[attr] = np.zeros((0, *TOF_SHAPE), dtype=dtype)
         else:
-            arrays[attr] = np.memmap(path, dtype=dtype, mode="r", shape=(n, *TOF_SHAPE))
+            try:
+                arrays[attr] = np.memmap(path, dtype=dtype, mode="r", shape=(n, *TOF_SHAPE))
+            except OSError as exc:
+                raise DatasetError(f"{path}: cannot read ({exc.strerror or exc})") from None
     return TofWalk(root, arrays, odo, truth)
 
 
@@ -354,8 +359,20 @@ def _format_poses(poses: np.ndarray) -> bytes:
     return "".join(lines).encode("ascii")
 
 
+#: Bounds of a pose file's values: a walk spans metres, not 10 km (x, y in mm); the heading
+#: may be unwrapped over many turns, but not over a million degrees.
+_POSE_BOUNDS = np.array([1e7, 1e7, 1e6])
+
+
 def _read_pose_file(path: Path) -> np.ndarray:
-    rows, _ = read_numeric_rows(
+    rows, lines = read_numeric_rows(
         path, 3, "expected 3 fields 'x y θ' (mm, mm, degrees) per line", comments=("#", "%", "//")
     )
+    beyond = np.abs(rows) > _POSE_BOUNDS
+    if beyond.any():
+        k = int(np.flatnonzero(beyond.any(axis=1))[0])
+        raise DatasetError(
+            f"{path}, line {lines[k]}: {rows[k].tolist()} lies beyond ±1e7 mm (x, y) or "
+            f"±1e6 degrees (θ); expected a walk's poses"
+        )
     return rows
