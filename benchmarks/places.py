@@ -30,9 +30,9 @@ MatchFn = Callable[[Sequence[np.ndarray], Sequence[np.ndarray]], np.ndarray]
 
 #: (name, matcher) rows of the GardensPoint table; other engineers append theirs
 METHODS: list[tuple[str, MatchFn]] = [
-    ("dual LHAM strict (xor)", functools.partial(match_traversals, mode="xor", tolerance=0.0)),
-    ("dual LHAM tol 0.5 (xor)", functools.partial(match_traversals, mode="xor", tolerance=0.5)),
-    ("dual LHAM least violation", functools.partial(match_traversals, mode="rank")),
+    ("dual LHAM strict (xor)", functools.partial(match_traversals, method="xor", tolerance=0.0)),
+    ("dual LHAM tol 0.5 (xor)", functools.partial(match_traversals, method="xor", tolerance=0.5)),
+    ("dual LHAM least violation", functools.partial(match_traversals, method="rank")),
     ("convex coordinates (PCA-50, EIHA α=3) 1-NN", PLACE_METHODS["convex"]),
     ("PCA-50 1-NN (2.4 baseline)", PLACE_METHODS["pca"]),
     ("DCT 10×10, on-line EIHA landmarks (2.5)", PLACE_METHODS["dct-online"]),

@@ -208,4 +208,18 @@ def test_match_traversals_recovers_aligned_frames():
     assert set(np.unique(centre)) <= {5, 15, 25, 35, 45, 55}
     with pytest.raises(ConfigError):
         match_traversals(ref, qry, method="dct")
+
+
+def test_convex_protocol_config_is_frozen_checked_and_round_trips():
+    cfg = ConvexProtocolConfig(n_runs=3, size=[80, 30], pca_sets=[20, 10], laam_sets=(5,))
+    assert cfg.size == (80, 30) and cfg.pca_sets == (20, 10)
+    assert ConvexProtocolConfig.from_dict(cfg.to_dict()) == cfg
+    assert (
+        ConvexProtocolConfig.from_dict(ConvexProtocolConfig().to_dict()) == ConvexProtocolConfig()
+    )
+    assert cfg.as_dict() == cfg.to_dict()
+    for bad in ({"alpha_low": 0}, {"size": (80, 0)}, {"pca_sets": []}, {"laam_sets": [0]},
+                {"views_per_landmark": 0}, {"seed": -1}, {"position_source": "gps"}):  # fmt: skip
+        with pytest.raises(ConfigError):
+            ConvexProtocolConfig(**bad)
     assert recall_within([0, 3, 2], tolerance=0) == pytest.approx(2 / 3)

@@ -53,10 +53,26 @@ def test_match_traversals_on_shifted_synthetic_frames():
     ref = rng.uniform(0, 255, size=(30, 36, 64))
     query = 0.5 * ref + 40 + rng.normal(0, 3, size=ref.shape)  # darker, noisy
     for feature in ("patchnorm", "hog"):
-        pred = match_traversals(ref, query, feature=feature, size=None)
+        pred = match_traversals(ref, query, method=feature, size=None)
         assert recall_at_1(pred, tolerance=0) == 1.0
     with pytest.raises(ConfigError):
         match_traversals(ref, query, filter="kalman")
+    with pytest.warns(DeprecationWarning, match="feature= is deprecated, use method="):
+        old = match_traversals(ref, query, feature="hog", size=None)
+    assert old.tolist() == pred.tolist()
+
+
+def test_online_protocol_config_is_frozen_checked_and_round_trips():
+    cfg = OnlineProtocolConfig(alpha=0.35, feature="hog", size=[80, 30], max_jump=None)
+    assert cfg.size == (80, 30)
+    assert OnlineProtocolConfig.from_dict(cfg.to_dict()) == cfg
+    assert (
+        OnlineProtocolConfig.from_dict(OnlineProtocolConfig().to_dict()) == OnlineProtocolConfig()
+    )
+    for bad in ({"alpha": 0}, {"noise": "l1"}, {"feature": "sift"}, {"size": (80,)},
+                {"window": 0}, {"max_jump": -1}, {"position_source": "gps"}):  # fmt: skip
+        with pytest.raises(ConfigError):
+            OnlineProtocolConfig(**bad)
 
 
 @pytest.fixture(scope="module")

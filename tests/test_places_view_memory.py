@@ -225,12 +225,35 @@ def test_match_traversals_on_permuted_copies():
     ref = [ndimage.uniform_filter(rng.normal(128, 60, (60, 90)), 5) for _ in range(8)]
     order = [3, 1, 7, 0]
     qry = [ref[i] + rng.normal(0, 1, ref[i].shape) for i in order]
-    got = match_traversals(ref, qry, mode="rank", size=None, downsample=1)
+    got = match_traversals(ref, qry, method="rank", size=None, downsample=1)
     assert got.tolist() == order
     strict = match_traversals(ref, [ref[i] for i in order], size=None, downsample=1)
     assert strict.tolist() == order
     with pytest.raises(ConfigError):
-        match_traversals(ref, qry, mode="nope")
+        match_traversals(ref, qry, method="nope")
+    # the old keyword works for one release, with a warning, and gives the same answer
+    with pytest.warns(DeprecationWarning, match="mode= is deprecated, use method="):
+        old = match_traversals(ref, qry, mode="rank", size=None, downsample=1)
+    assert old.tolist() == got.tolist()
+    with pytest.raises(ConfigError, match="give method= only"):
+        match_traversals(ref, qry, method="best", mode="rank", size=None, downsample=1)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'nope'"):
+        match_traversals(ref, qry, nope=1)
+
+
+def test_lham_protocol_config_is_frozen_checked_and_round_trips():
+    import dataclasses
+
+    cfg = LHAMProtocolConfig(map_mode="unsupervised", query_travels=[2, 1], tolerance=0.5)
+    assert cfg.query_travels == (2, 1)
+    assert LHAMProtocolConfig.from_dict(cfg.to_dict()) == cfg
+    assert LHAMProtocolConfig.from_dict(LHAMProtocolConfig().to_dict()) == LHAMProtocolConfig()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.tolerance = 0.1  # type: ignore[misc]
+    for bad in ({"map_mode": "grid"}, {"spacing_mm": 0}, {"tolerance": 1.5},
+                {"blob_size": 0}, {"query_travels": [-1]}, {"max_frames": 0}):  # fmt: skip
+        with pytest.raises(ConfigError):
+            LHAMProtocolConfig(**bad)
 
 
 # --- protocol on a simulated walk -------------------------------------------------------

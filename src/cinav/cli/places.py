@@ -8,15 +8,13 @@ from typing import Annotated
 
 import typer
 
-__all__ = ["places_app", "register"]
+__all__ = ["config_path_for", "places_app", "register"]
 
 places_app = typer.Typer(
     name="places",
     help="Visual place recognition and topological localisation (thesis chapter 2).",
     no_args_is_help=True,
 )
-
-PROTOCOLS = ("lham", "convex", "online")
 
 
 def _frames(folder: Path):
@@ -27,6 +25,11 @@ def _frames(folder: Path):
     if looks_like_travel(folder):
         return read_travel(folder)
     return read_image_sequence(folder)
+
+
+def config_path_for(json_out: Path) -> Path:
+    """Where the resolved config of a run goes: ``r.json`` → ``r.config.yaml`` beside it."""
+    return json_out.with_name(json_out.stem + ".config.yaml")
 
 
 @places_app.command("evaluate")
@@ -41,74 +44,95 @@ def evaluate(
     query: Annotated[
         Path | None, typer.Option("--query", help="Query traversal folder, frame-aligned.")
     ] = None,
-    method: Annotated[str, typer.Option("--method", help="Recognition method.")] = "hog",
+    method: Annotated[
+        str | None, typer.Option("--method", help="Recognition method [default: hog].")
+    ] = None,
     filter: Annotated[
-        str | None, typer.Option("--filter", help="vote or sequence (default: none).")
+        str | None, typer.Option("--filter", help="vote, sequence or none (default: none).")
     ] = None,
     tolerance: Annotated[
-        int, typer.Option("--tolerance", help="A query is correct within ±N frames.")
-    ] = 2,
+        int | None,
+        typer.Option("--tolerance", help="A query is correct within ±N frames [default: 2]."),
+    ] = None,
     protocol: Annotated[
         str | None, typer.Option("--protocol", help="Thesis protocol on WALK_DIR.")
     ] = None,
-    json_out: Annotated[Path | None, typer.Option("--json", help="Write the result here.")] = None,
+    config: Annotated[
+        Path | None,
+        typer.Option(
+            "--config",
+            help="YAML/JSON EvaluationConfig (what --json writes as *.config.yaml); "
+            "the options above override it.",
+        ),
+    ] = None,
+    json_out: Annotated[
+        Path | None,
+        typer.Option("--json", help="Write the result here, and its config as *.config.yaml."),
+    ] = None,
 ) -> None:
     """Recall@1 of a method on two frame-aligned traversals, or a thesis protocol on a walk.
 
     Traversals: ``--reference DIR --query DIR --method NAME [--filter vote|sequence]``.
     Walk: ``WALK_DIR --protocol lham|convex|online`` (train on travel 1, test on the rest).
+    ``--config FILE`` gives every parameter (method options, protocol configs) at once.
     """
+    import dataclasses
+
+    from cinav.config import load_config, save_config
     from cinav.errors import ConfigError
     from cinav.io import atomic_write_json, to_jsonable
+    from cinav.places.evaluate import EvaluationConfig, run_evaluation
 
+    overrides = {"method": method, "tolerance": tolerance, "protocol": protocol}
+    overrides["filter"] = None if filter == "none" else filter
+    if config is not None:
+        try:
+            cfg = load_config(config, EvaluationConfig, **overrides)
+        except ConfigError as exc:  # a class's own check does not name the file: add it
+            if str(exc).startswith(str(config)):
+                raise
+            raise ConfigError(f"{config}: {exc}") from None
+    else:
+        cfg = EvaluationConfig.from_dict(
+            {k: v for k, v in overrides.items() if v is not None}, name="options"
+        )
+    if filter == "none":
+        cfg = dataclasses.replace(cfg, filter=None)
     if walk_dir is not None or protocol is not None:
-        if walk_dir is None or protocol is None:
+        if walk_dir is None or cfg.protocol is None:
             raise ConfigError("a walk protocol needs both WALK_DIR and --protocol")
         if reference is not None or query is not None:
             raise ConfigError("give either WALK_DIR --protocol or --reference/--query, not both")
-        if protocol not in PROTOCOLS:
-            raise ConfigError(f"--protocol must be one of {', '.join(PROTOCOLS)}, got {protocol!r}")
-        payload, text = _run_protocol(walk_dir, protocol)
+        payload, text = _protocol_output(walk_dir, cfg)
     else:
         if reference is None or query is None:
             raise ConfigError("give --reference DIR and --query DIR (or WALK_DIR --protocol)")
-        from cinav.places.evaluate import evaluate_traversals
-
-        result = evaluate_traversals(
-            _frames(reference), _frames(query), method=method, filter=filter, tolerance=tolerance
-        )
+        if cfg.protocol is not None:
+            cfg = dataclasses.replace(cfg, protocol=None)  # the traversal pair is what runs
+        result = run_evaluation(_frames(reference), _frames(query), cfg)
         payload = result.as_dict() | {"reference": str(reference), "query": str(query)}
         text = (
-            f"{method}{' + ' + filter if filter else ''}: recall@1 (±{tolerance}) "
-            f"{result.recall_at_1:.3f} on {result.n_queries} queries, "
+            f"{cfg.method}{' + ' + cfg.filter if cfg.filter else ''}: recall@1 "
+            f"(±{cfg.tolerance}) {result.recall_at_1:.3f} on {result.n_queries} queries, "
             f"{result.ms_per_query:.1f} ms/query"
         )
     typer.echo(text)
     if json_out is not None:
         json_out.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_json(json_out, to_jsonable(payload))
-        typer.echo(f"wrote {json_out}")
+        config_out = save_config(config_path_for(json_out), cfg)
+        typer.echo(f"wrote {json_out} and {config_out}")
 
 
-def _run_protocol(walk_dir: Path, protocol: str) -> tuple[dict, str]:
+def _protocol_output(walk_dir: Path, cfg) -> tuple[dict, str]:
     from cinav.datasets.optical_walk import read_walk
+    from cinav.places.evaluate import run_protocol
 
-    walk = read_walk(walk_dir)
-    if protocol == "lham":
-        from cinav.places.protocol_lham import run_lham_protocol
-
-        res = run_lham_protocol(walk)
-        d = res.as_dict()
+    res = run_protocol(read_walk(walk_dir), cfg)
+    d = res.as_dict()
+    if cfg.protocol == "lham":
         return d, json.dumps(_drop_long(d), indent=1, default=str)
-    if protocol == "convex":
-        from cinav.places.protocol_convex import run_convex_protocol
-
-        res = run_convex_protocol(walk)
-    else:
-        from cinav.places.protocol_online import run_online_protocol
-
-        res = run_online_protocol(walk)
-    return res.as_dict(), res.to_markdown()
+    return d, res.to_markdown()
 
 
 def _drop_long(d):

@@ -19,6 +19,12 @@ Methods
 Filters: ``vote`` (the thesis's voting filter over the recognised indices, section 2.5)
 for every method; ``sequence`` (SeqSLAM-style sequence matching on the feature distance
 matrix) for the feature methods.
+
+:class:`EvaluationConfig` is everything ``cinav places evaluate`` runs besides its data:
+the method, filter, tolerance and matcher options of a traversal pair, or the protocol
+(:data:`PROTOCOLS`) and its config for a walk. :func:`run_evaluation` and
+:func:`run_protocol` run it; ``--config FILE`` reads it and the command writes the resolved
+one beside its result, so that the written file repeats the run.
 """
 
 from __future__ import annotations
@@ -30,23 +36,45 @@ from typing import Any
 
 import numpy as np
 
+from cinav._checks import check_int
+from cinav.config import Config
 from cinav.errors import ConfigError, InputError
+from cinav.places._common import check_choice
+from cinav.places.protocol_convex import ConvexProtocolConfig
+from cinav.places.protocol_lham import LHAMProtocolConfig
+from cinav.places.protocol_online import OnlineProtocolConfig
 
-__all__ = ["FEATURE_METHODS", "METHODS", "EvaluationResult", "evaluate_traversals"]
+__all__ = [
+    "FEATURE_METHODS",
+    "FILTERS",
+    "METHODS",
+    "PROTOCOLS",
+    "EvaluationConfig",
+    "EvaluationResult",
+    "evaluate_traversals",
+    "run_evaluation",
+    "run_protocol",
+]
 
 FEATURE_METHODS = ("dct", "pixels", "patchnorm", "hog")
+
+#: the filters of :func:`evaluate_traversals` (None: no filter)
+FILTERS = (None, "vote", "sequence")
+
+#: the thesis protocols on a walk: 2.3 (dual LHAM), 2.4 (tables 2.1–2.6), 2.5 (2.7–2.8)
+PROTOCOLS = ("lham", "convex", "online")
 
 
 def _lham(ref, query, **kw):
     from cinav.places.protocol_lham import match_traversals
 
-    return match_traversals(ref, query, mode="xor", **kw)
+    return match_traversals(ref, query, method="xor", **kw)
 
 
 def _lham_rank(ref, query, **kw):
     from cinav.places.protocol_lham import match_traversals
 
-    return match_traversals(ref, query, mode="rank", **kw)
+    return match_traversals(ref, query, method="rank", **kw)
 
 
 def _convex(ref, query, **kw):
@@ -77,7 +105,7 @@ def _feature(name: str) -> Callable[..., np.ndarray]:
     def run(ref, query, *, filter: str | None = None, **kw):
         from cinav.places.protocol_online import match_traversals
 
-        return match_traversals(ref, query, feature=name, filter=filter, **kw)
+        return match_traversals(ref, query, method=name, filter=filter, **kw)
 
     run.__name__ = f"_{name}"
     return run
@@ -92,6 +120,66 @@ METHODS: dict[str, Callable[..., np.ndarray]] = {
     "dct-online": _dct_online,
     **{name: _feature(name) for name in FEATURE_METHODS},
 }
+
+
+@dataclass(frozen=True)
+class EvaluationConfig(Config):
+    """What ``cinav places evaluate`` runs, besides its data (frozen, checked, round-trips).
+
+    Attributes
+    ----------
+    method : str
+        A key of :data:`METHODS` (the module docstring), for a traversal pair.
+    filter : {None, "vote", "sequence"}
+        Filter of the recognised indices (``sequence``: feature methods only).
+    tolerance : int
+        A query i is correct when its recognised reference j has ``|i − j| ≤ tolerance``.
+    options : dict
+        Keyword options of the method's matcher (e.g. ``n_components``, ``alpha`` for
+        ``convex``); lists are kept as tuples.
+    protocol : {None, "lham", "convex", "online"}
+        A thesis protocol on a walk instead of a traversal pair (:data:`PROTOCOLS`).
+    lham : LHAMProtocolConfig
+        The 2.3 protocol's parameters (``protocol="lham"``).
+    convex : ConvexProtocolConfig
+        The 2.4 protocol's parameters (``protocol="convex"``).
+    online : OnlineProtocolConfig
+        The 2.5 protocol's parameters (``protocol="online"``).
+    """
+
+    method: str = "hog"
+    filter: str | None = None
+    tolerance: int = 2
+    options: dict[str, Any] = field(default_factory=dict)
+    protocol: str | None = None
+    lham: LHAMProtocolConfig = field(default_factory=LHAMProtocolConfig)
+    convex: ConvexProtocolConfig = field(default_factory=ConvexProtocolConfig)
+    online: OnlineProtocolConfig = field(default_factory=OnlineProtocolConfig)
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ConfigError(f"method must be one of {sorted(METHODS)}, got {self.method!r}")
+        if self.filter not in FILTERS:
+            raise ConfigError(f"filter must be vote, sequence or none, got {self.filter!r}")
+        if self.filter == "sequence" and self.method not in FEATURE_METHODS:
+            raise ConfigError(
+                f"the sequence filter needs a feature distance matrix; it works with "
+                f"{', '.join(FEATURE_METHODS)}, not {self.method!r}"
+            )
+        try:
+            check_int("tolerance", self.tolerance)
+        except ConfigError:
+            raise ConfigError(f"tolerance must be an integer ≥ 0, got {self.tolerance!r}") from None
+        if not isinstance(self.options, dict) or not all(isinstance(k, str) for k in self.options):
+            raise ConfigError(f"options: expected a mapping name → value, got {self.options!r}")
+        options = {k: tuple(v) if isinstance(v, list) else v for k, v in self.options.items()}
+        object.__setattr__(self, "options", options)
+        if self.protocol is not None:
+            check_choice("protocol", self.protocol, PROTOCOLS)
+
+    def as_dict(self) -> dict[str, Any]:
+        """Same as :meth:`to_dict`."""
+        return self.to_dict()
 
 
 @dataclass
@@ -152,22 +240,12 @@ def evaluate_traversals(
     -------
     EvaluationResult
     """
-    if method not in METHODS:
-        raise ConfigError(f"method must be one of {sorted(METHODS)}, got {method!r}")
-    if filter not in (None, "vote", "sequence"):
-        raise ConfigError(f"filter must be vote, sequence or none, got {filter!r}")
-    if filter == "sequence" and method not in FEATURE_METHODS:
-        raise ConfigError(
-            f"the sequence filter needs a feature distance matrix; it works with "
-            f"{', '.join(FEATURE_METHODS)}, not {method!r}"
-        )
+    cfg = EvaluationConfig(method=method, filter=filter, tolerance=tolerance)
     if len(reference) != len(query):
         raise InputError(
             f"frame-aligned traversals must have equal lengths: reference {len(reference)}, "
             f"query {len(query)} frames"
         )
-    if isinstance(tolerance, bool) or int(tolerance) < 0:
-        raise ConfigError(f"tolerance must be an integer ≥ 0, got {tolerance!r}")
     t0 = time.perf_counter()
     if method in FEATURE_METHODS:
         pred = METHODS[method](reference, query, filter=filter, **options)
@@ -186,7 +264,7 @@ def evaluate_traversals(
     return EvaluationResult(
         method=method,
         filter=filter,
-        tolerance=int(tolerance),
+        tolerance=int(cfg.tolerance),
         recall_at_1=float(ok.mean()),
         n_queries=int(pred.size),
         n_reference=len(reference),
@@ -195,3 +273,49 @@ def evaluate_traversals(
         predictions=pred.tolist(),
         options={k: v for k, v in options.items() if isinstance(v, (int, float, str, bool))},
     )
+
+
+def run_evaluation(
+    reference: Sequence[np.ndarray], query: Sequence[np.ndarray], config: EvaluationConfig
+) -> EvaluationResult:
+    """:func:`evaluate_traversals` with the method, filter, tolerance and options of ``config``.
+
+    What ``cinav places evaluate --reference --query`` calls.
+    """
+    return evaluate_traversals(
+        reference,
+        query,
+        method=config.method,
+        filter=config.filter,
+        tolerance=config.tolerance,
+        **config.options,
+    )
+
+
+def run_protocol(walk: Any, config: EvaluationConfig) -> Any:
+    """Run ``config.protocol`` on an opened walk with that protocol's config.
+
+    Parameters
+    ----------
+    walk : cinav.datasets.optical_walk.OpticalWalk
+        Travel 1 is the map (training) travel.
+    config : EvaluationConfig
+        ``protocol`` is ``"lham"`` (section 2.3), ``"convex"`` (2.4) or ``"online"`` (2.5).
+
+    Returns
+    -------
+    LHAMProtocolResult, ConvexProtocolResult or OnlineProtocolResult
+    """
+    if config.protocol == "lham":
+        from cinav.places.protocol_lham import run_lham_protocol
+
+        return run_lham_protocol(walk, config.lham)
+    if config.protocol == "convex":
+        from cinav.places.protocol_convex import run_convex_protocol
+
+        return run_convex_protocol(walk, config.convex)
+    if config.protocol == "online":
+        from cinav.places.protocol_online import run_online_protocol
+
+        return run_online_protocol(walk, config.online)
+    raise ConfigError(f"protocol must be one of {', '.join(PROTOCOLS)}, got {config.protocol!r}")

@@ -47,13 +47,21 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 import numpy as np
 from sklearn.decomposition import PCA
 
-from cinav.errors import ConfigError, InputError
+from cinav._checks import check_int, check_positive
+from cinav.config import Config
+from cinav.errors import InputError
 from cinav.lattice import EIHA, laam_endmembers, unmix
+from cinav.places._common import (
+    POSITION_SOURCES,
+    check_choice,
+    check_int_tuple,
+    check_size,
+)
 from cinav.places.baselines import prepare_frames
 from cinav.places.landmarks import (
     LandmarkClassifier,
@@ -64,6 +72,7 @@ from cinav.places.landmarks import (
 
 __all__ = [
     "DEFAULT_ALPHAS",
+    "MATCH_METHODS",
     "THESIS_TABLES",
     "ConvexProtocolConfig",
     "ConvexProtocolResult",
@@ -170,35 +179,39 @@ THESIS_TABLES: dict[str, dict] = {
 
 
 @dataclass(frozen=True)
-class ConvexProtocolConfig:
+class ConvexProtocolConfig(Config):
     """Parameters of the section 2.4 protocol; defaults are the thesis's values.
+
+    Frozen and checked on construction; :meth:`to_dict` / :meth:`from_dict` round-trip it
+    (:class:`cinav.config.Config`).
 
     Attributes
     ----------
     n_components : int
         PCA eigenvectors of travel 1 (230; capped by frames − 1 and pixels).
-    size : (width, height)
-        Working resolution of the frames (see the module docstring).
+    size : tuple of int
+        Working resolution ``(width, height)`` of the frames (see the module docstring).
     n_landmarks : int
         Landmark positions along travel 1 (12, figure 2.11).
     views_per_landmark : int or None
-        k-NN training set: None = all of travel 1's frames (see
-        :mod:`cinav.places.landmarks`), m = the m frames nearest each landmark.
-    alpha_low, alpha_high : float
-        Our EIHA α standing for the thesis's α = 5 (10–14 endmembers) and α = 6 (7–9).
+        k-NN training set: None = all of travel 1's frames (:mod:`cinav.places.landmarks`).
+    alpha_low : float
+        Our EIHA α standing for the thesis's α = 5 (10–14 endmembers; tables 2.1, 2.5).
+    alpha_high : float
+        Our EIHA α standing for the thesis's α = 6 (7–9 endmembers; table 2.4).
     n_runs : int
-        EIHA repetitions (10).
+        EIHA repetitions (10, algorithm A.1 with different first endmembers).
     seed : int
         EIHA run r uses ``random_state = seed + r``.
     pca_sets : tuple of int
         Eigenvector counts of tables 2.2 and 2.3.
     laam_sets : tuple of int
-        Endmember counts of table 2.6.
+        Endmember counts of table 2.6 (algorithm A.3).
     frame_step : int
         Use every ``frame_step``-th frame of each travel (1 = all).
     position_source : {"best", "true", "odometry"}
         Which poses give the ground truth (``OpticalWalk.positions``; only used by
-        :func:`run_convex_protocol` on a walk). ``"best"``: the true poses of a simulated
+        :func:`run_convex_protocol` on a walk): ``"best"`` is the true poses of a simulated
         walk; the thesis had only odometry (``"odometry"``).
     """
 
@@ -216,22 +229,22 @@ class ConvexProtocolConfig:
     position_source: str = "best"
 
     def __post_init__(self) -> None:
-        for name in ("n_components", "n_landmarks", "n_runs", "frame_step"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise ConfigError(f"ConvexProtocolConfig: {name} must be an int ≥ 1, got {v!r}")
-        for name in ("alpha_low", "alpha_high"):
-            if not float(getattr(self, name)) > 0:
-                raise ConfigError(f"ConvexProtocolConfig: {name} must be > 0")
-        if any(int(m) < 1 for m in (*self.pca_sets, *self.laam_sets)):
-            raise ConfigError("ConvexProtocolConfig: pca_sets and laam_sets must be ≥ 1")
+        name = "ConvexProtocolConfig"
+        for key in ("n_components", "n_landmarks", "n_runs", "frame_step"):
+            check_int(f"{name}.{key}", getattr(self, key), low=1)
+        if self.views_per_landmark is not None:
+            check_int(f"{name}.views_per_landmark", self.views_per_landmark, low=1)
+        for key in ("alpha_low", "alpha_high"):
+            check_positive(f"{name}.{key}", getattr(self, key), allow_zero=False)
+        check_int(f"{name}.seed", self.seed)
+        object.__setattr__(self, "size", check_size(f"{name}.size", self.size))
+        for key in ("pca_sets", "laam_sets"):
+            object.__setattr__(self, key, check_int_tuple(f"{name}.{key}", getattr(self, key)))
+        check_choice(f"{name}.position_source", self.position_source, POSITION_SOURCES)
 
     def as_dict(self) -> dict:
-        d = asdict(self)
-        d["size"] = list(self.size)
-        d["pca_sets"] = list(self.pca_sets)
-        d["laam_sets"] = list(self.laam_sets)
-        return d
+        """Same as :meth:`to_dict` (the name the report and older callers use)."""
+        return self.to_dict()
 
 
 @dataclass
@@ -523,21 +536,29 @@ def run_convex_protocol(
 
 _REFINES = ("nearest", "centre")
 
+#: the ``method`` values of :func:`match_traversals`
+MATCH_METHODS = ("convex", "pca")
+
 
 def match_traversals(
     reference_frames: object,
     query_frames: object,
     *,
     method: str = "convex",
+    size: tuple[int, int] = (157, 61),
     n_components: int = 50,
     alpha: float = 3.0,
     frames_per_landmark: int = 10,
     k: int = 1,
-    size: tuple[int, int] = (157, 61),
     refine: str = "nearest",
     random_state: int = 0,
 ) -> np.ndarray:
     """Recognised reference frame of each query frame, for frame-aligned traversals.
+
+    One signature for the three matchers of chapter 2 (this one, section 2.4;
+    :func:`cinav.places.protocol_lham.match_traversals`, 2.3;
+    :func:`cinav.places.protocol_online.match_traversals`, 2.5):
+    ``match_traversals(reference_frames, query_frames, *, method=..., size=..., **options)``.
 
     Parameters
     ----------
@@ -545,7 +566,14 @@ def match_traversals(
         Downsampled to ``size`` by :func:`~cinav.places.baselines.prepare_frames`.
     method : {"convex", "pca"}
         Features: PCA coefficients of the reference (``n_components``, capped by frames − 1),
-        or their convex coordinates on EIHA(``alpha``) endmembers (unconstrained LS).
+        or their convex coordinates on EIHA(``alpha``) endmembers (algorithm A.1,
+        unconstrained LS unmixing, eq. A.5).
+    size : (width, height)
+        Working resolution.
+    n_components : int
+        PCA eigenvectors of the reference.
+    alpha : float
+        EIHA's noise gain (``method="convex"``).
     frames_per_landmark : int
         Landmarks are blocks of this many consecutive reference frames.
     k : int
@@ -559,15 +587,11 @@ def match_traversals(
     Returns
     -------
     ndarray of intp, shape (n_query,)
+        Indices into ``reference_frames``.
     """
-    if method not in ("convex", "pca"):
-        raise ConfigError(f"match_traversals: method must be 'convex' or 'pca', got {method!r}")
-    if refine not in _REFINES:
-        raise ConfigError(f"match_traversals: refine must be one of {_REFINES}, got {refine!r}")
-    if isinstance(frames_per_landmark, bool) or int(frames_per_landmark) < 1:
-        raise ConfigError(
-            f"match_traversals: frames_per_landmark must be ≥ 1, got {frames_per_landmark!r}"
-        )
+    check_choice("match_traversals: method", method, MATCH_METHODS)
+    check_choice("match_traversals: refine", refine, _REFINES)
+    check_int("match_traversals: frames_per_landmark", frames_per_landmark, low=1)
     R = prepare_frames(reference_frames, size=size).reshape(-1, size[0] * size[1])
     Q = prepare_frames(query_frames, size=size).reshape(-1, size[0] * size[1])
     n_comp = int(min(n_components, len(R) - 1, R.shape[1]))

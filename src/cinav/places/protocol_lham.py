@@ -13,11 +13,15 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
+from cinav._checks import check_int, check_positive
+from cinav.config import Config
 from cinav.errors import ConfigError, InputError
+from cinav.places._common import check_choice, check_int_tuple, renamed_method
 from cinav.places.baselines import prepare_frames
 from cinav.places.view_memory import (
     NONE,
@@ -38,25 +42,47 @@ __all__ = [
     "run_lham_protocol",
 ]
 
-#: decision rules of :func:`match_traversals`
+#: decision rules of :func:`match_traversals` (its ``method``)
 MATCH_MODES = ("xor", "best", "rank")
 
 
-@dataclass
-class LHAMProtocolConfig:
+@dataclass(frozen=True)
+class LHAMProtocolConfig(Config):
     """Parameters of :func:`run_lham_protocol`; defaults are the thesis's (section 2.3).
 
-    ``map_mode``: ``"fixed"`` (a view every ``spacing_mm`` of odometry, 600 mm) or
-    ``"unsupervised"``; ``map_travel``: index of the map travel; ``query_travels``: indices
-    of the localised travels (None: all others); ``max_frames``: use only the first frames
-    of each travel. The memory parameters are those of
-    :class:`~cinav.places.view_memory.DualLHAMMemory`.
+    Frozen and checked on construction (the memory parameters by
+    :class:`~cinav.places.view_memory.DualLHAMMemory` itself); :meth:`to_dict` /
+    :meth:`from_dict` round-trip it (:class:`cinav.config.Config`).
+
+    Attributes
+    ----------
+    map_mode : {"fixed", "unsupervised"}
+        ``"fixed"``: a view every ``spacing_mm`` of odometry (2.3.2); ``"unsupervised"``:
+        a view whenever the memory stops recognising (:func:`map_unsupervised`).
+    spacing_mm : float
+        Odometry distance between stored views (600 mm, 60 cm in 2.3.2).
+    map_travel : int
+        Index (0-based) of the map travel.
+    query_travels : tuple of int or None
+        Indices of the localised travels (None: all others).
+    tolerance : float
+        Fraction of violating pixels the recall accepts (0: the strict recall of 2.3).
+    luminosity_tolerance : float or None
+        Luminosity gate, grey levels (None: off).
+    blob_size : int
+        Side of the blobs the binarisation removes (:class:`DualLHAMMemory`).
+    downsample : int
+        Downsampling factor of the views before binarisation.
+    spot_margin : int
+        Margin of the spot test (:class:`DualLHAMMemory`).
+    max_frames : int or None
+        Use only the first frames of each travel (None: all).
     """
 
     map_mode: str = "fixed"
     spacing_mm: float = 600.0
     map_travel: int = 0
-    query_travels: Sequence[int] | None = None
+    query_travels: tuple[int, ...] | None = None
     tolerance: float = 0.0
     luminosity_tolerance: float | None = 30.0
     blob_size: int = 3
@@ -65,13 +91,19 @@ class LHAMProtocolConfig:
     max_frames: int | None = None
 
     def __post_init__(self) -> None:
-        if self.map_mode not in ("fixed", "unsupervised"):
-            raise ConfigError(
-                f"LHAMProtocolConfig: map_mode must be 'fixed' or 'unsupervised', got "
-                f"{self.map_mode!r}"
-            )
+        name = "LHAMProtocolConfig"
+        check_choice(f"{name}.map_mode", self.map_mode, ("fixed", "unsupervised"))
+        check_positive(f"{name}.spacing_mm", self.spacing_mm, allow_zero=False)
+        check_int(f"{name}.map_travel", self.map_travel)
+        if self.query_travels is not None:
+            queries = check_int_tuple(f"{name}.query_travels", self.query_travels, low=0)
+            object.__setattr__(self, "query_travels", queries)
+        if self.max_frames is not None:
+            check_int(f"{name}.max_frames", self.max_frames, low=1)
+        self.memory()  # the memory checks its own parameters
 
     def memory(self) -> DualLHAMMemory:
+        """A fresh (empty) memory with this config's parameters."""
         return DualLHAMMemory(
             tolerance=self.tolerance,
             luminosity_tolerance=self.luminosity_tolerance,
@@ -81,10 +113,8 @@ class LHAMProtocolConfig:
         )
 
     def as_dict(self) -> dict:
-        d = asdict(self)
-        if d["query_travels"] is not None:
-            d["query_travels"] = list(d["query_travels"])
-        return d
+        """Same as :meth:`to_dict` (the name the report and older callers use)."""
+        return self.to_dict()
 
 
 @dataclass
@@ -201,42 +231,51 @@ def match_traversals(
     reference_frames: Sequence[np.ndarray],
     query_frames: Sequence[np.ndarray],
     *,
-    mode: str = "xor",
+    method: str = "xor",
+    size: tuple[int, int] | None = (628, 242),
     tolerance: float = 0.0,
     step: int = 1,
-    size: tuple[int, int] | None = (628, 242),
     luminosity_tolerance: float | None = None,
     blob_size: int = 3,
     downsample: int = 2,
     spot_margin: int = 0,
+    **deprecated: Any,
 ) -> np.ndarray:
     """The recognised reference frame of every query frame (frame-aligned traversals).
+
+    One signature for the three matchers of chapter 2 (this one, section 2.3;
+    :func:`cinav.places.protocol_convex.match_traversals`, 2.4;
+    :func:`cinav.places.protocol_online.match_traversals`, 2.5):
+    ``match_traversals(reference_frames, query_frames, *, method=..., size=..., **options)``.
 
     Parameters
     ----------
     reference_frames, query_frames : sequences of images (gray or RGB)
         Every ``step``-th reference frame is stored as a pair of dual LHAMs.
-    mode : {"xor", "best", "rank"}
-        ``"xor"``: the thesis's rule, the one recognising reference, −1 when none and −2
-        when several answer; ``"best"``: among the recognising references the one of least
-        violation (−1 when none); ``"rank"``: the reference of least violation whatever the
-        tolerance (a ranking, the fallback for real data where strict recall says "none").
+    method : {"xor", "best", "rank"}
+        The decision rule. ``"xor"``: the thesis's rule (2.3), the one recognising
+        reference, −1 when none and −2 when several answer; ``"best"``: among the
+        recognising references the one of least violation (−1 when none); ``"rank"``: the
+        reference of least violation whatever the tolerance (a ranking, the fallback for
+        real data where strict recall says "none"). Was ``mode=`` (deprecated, still
+        accepted with a DeprecationWarning).
+    size : (width, height) or None
+        Frames are converted to gray and resized (area average) to this size first; the
+        thesis's 628×242 by default. None: frames as given.
     tolerance, luminosity_tolerance, blob_size, downsample, spot_margin
         See :class:`~cinav.places.view_memory.DualLHAMMemory`. The luminosity gate is off
         by default because day/night pairs differ in luminosity.
-    size : (width, height) or None
-        Frames are converted to gray and resized (area average) to this size first; the
-        thesis's 628×242 by default.
+    step : int
+        Store every ``step``-th reference frame.
 
     Returns
     -------
     ndarray of int64, shape (len(query_frames),)
         Indices into ``reference_frames`` (not into the stored subset), or −1 / −2.
     """
-    if mode not in MATCH_MODES:
-        raise ConfigError(f"match_traversals: mode must be one of {MATCH_MODES}, got {mode!r}")
-    if int(step) < 1:
-        raise ConfigError(f"match_traversals: step must be ≥ 1, got {step!r}")
+    method = renamed_method("match_traversals", method, "xor", "mode", deprecated)
+    check_choice("match_traversals: method", method, MATCH_MODES)
+    check_int("match_traversals: step", step, low=1)
     if len(reference_frames) == 0 or len(query_frames) == 0:
         raise InputError("match_traversals: no reference or no query frames")
     ref_ids = np.arange(0, len(reference_frames), int(step))
@@ -256,12 +295,12 @@ def match_traversals(
     out = np.empty(len(qry), dtype=np.int64)
     for i, f in enumerate(qry):
         e = mem.encode(f)
-        if mode == "xor":
+        if method == "xor":
             k = mem.localise(e)
             out[i] = ref_ids[k] if k >= 0 else k
             continue
         v = mem.violations(e)
-        if mode == "best":
+        if method == "best":
             r = mem.recognise(e)
             if not r.any():
                 out[i] = NONE

@@ -19,13 +19,17 @@ frame lazily).
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from cinav.errors import ConfigError, InputError
+from cinav._checks import check_int, check_positive
+from cinav.config import Config
+from cinav.errors import InputError
+from cinav.places._common import POSITION_SOURCES, check_choice, check_size, renamed_method
 from cinav.places.baselines import nearest_landmark, prepare_frames
-from cinav.places.features import get_feature
+from cinav.places.features import FEATURES, get_feature
 from cinav.places.filters import sequence_filter, vote_filter
 from cinav.places.online import OnlineLandmarks
 
@@ -58,20 +62,37 @@ THESIS_TABLE_2_8: dict[int, tuple[float, ...]] = {
 }
 
 #: The best (feature, filter) measured on GardensPoint (see :func:`match_traversals`)
-BEST_MATCHING: dict[str, object] = {"feature": "hog", "filter": "sequence"}
+BEST_MATCHING: dict[str, object] = {"method": "hog", "filter": "sequence"}
 
 
-@dataclass
-class OnlineProtocolConfig:
-    """Parameters of :func:`run_online_protocol` (defaults: the thesis's choices).
+@dataclass(frozen=True)
+class OnlineProtocolConfig(Config):
+    """Parameters of :func:`run_online_protocol` (defaults: the thesis's choices, 2.5).
 
-    ``alpha``/``noise``: the on-line EIHA (the thesis prints no α; ours is the scale of
-    :class:`~cinav.lattice.endmembers.OnlineEIHA`; on raw DCT features the DC term dominates
-    the rms, so α is small: on simulated walk 1 (150 frames, seed 0) α = 0.25 / 0.35 / 0.5 /
-    1.0 give 24 / 17 / 10 / 2 landmarks). ``size``: frames are area-averaged to
-    this ``(width, height)`` before the features (a quarter of 628×242). ``window`` and
-    ``max_jump``: the voting filter. ``position_source``: as in
-    :meth:`~cinav.datasets.optical_walk.OpticalWalk.positions` ("odometry" is the thesis's).
+    Frozen and checked on construction; :meth:`to_dict` / :meth:`from_dict` round-trip it
+    (:class:`cinav.config.Config`).
+
+    Attributes
+    ----------
+    alpha : float
+        Noise gain of the on-line EIHA (algorithm A.2). The thesis prints no α; ours is the
+        scale of :class:`~cinav.lattice.endmembers.OnlineEIHA`. On raw DCT features the DC
+        term dominates the rms, so α is small: on simulated walk 1 (150 frames, seed 0)
+        α = 0.25 / 0.35 / 0.5 / 1.0 give 24 / 17 / 10 / 2 landmarks.
+    noise : {"rms", "max"}
+        The on-line EIHA's noise scale of a feature vector.
+    feature : str
+        A :data:`cinav.places.features.FEATURES` name ("dct": the thesis's 10×10 DCT).
+    size : tuple of int
+        Frames are area-averaged to this ``(width, height)`` before the features (a quarter
+        of 628×242).
+    window : int
+        Window of the voting filter (:func:`~cinav.places.filters.vote_filter`).
+    max_jump : int or None
+        Largest landmark jump the voting filter accepts (None: any).
+    position_source : {"best", "true", "odometry"}
+        As in :meth:`~cinav.datasets.optical_walk.OpticalWalk.positions` ("odometry" is the
+        thesis's).
     """
 
     alpha: float = 0.5
@@ -82,8 +103,20 @@ class OnlineProtocolConfig:
     max_jump: int | None = 2
     position_source: str = "best"
 
+    def __post_init__(self) -> None:
+        name = "OnlineProtocolConfig"
+        check_positive(f"{name}.alpha", self.alpha, allow_zero=False)
+        check_choice(f"{name}.noise", self.noise, ("rms", "max"))
+        check_choice(f"{name}.feature", self.feature, tuple(FEATURES))
+        object.__setattr__(self, "size", check_size(f"{name}.size", self.size))
+        check_int(f"{name}.window", self.window, low=1)
+        if self.max_jump is not None:
+            check_int(f"{name}.max_jump", self.max_jump)
+        check_choice(f"{name}.position_source", self.position_source, POSITION_SOURCES)
+
     def as_dict(self) -> dict:
-        return asdict(self)
+        """Same as :meth:`to_dict` (the name the report and older callers use)."""
+        return self.to_dict()
 
 
 @dataclass
@@ -224,30 +257,37 @@ def match_traversals(
     reference_frames: Iterable[np.ndarray] | np.ndarray,
     query_frames: Iterable[np.ndarray] | np.ndarray,
     *,
-    feature: str | Callable = "dct",
-    filter: str | None = None,
+    method: str | Callable = "dct",
     size: tuple[int, int] | None = (256, 144),
+    filter: str | None = None,
     ds: int = 20,
     enhance: int | None = 30,
     velocities: Iterable[float] = (0.8, 0.9, 1.0, 1.1, 1.25),
     window: int = 3,
     max_jump: int | None = 2,
+    **deprecated: Any,
 ) -> np.ndarray:
     """Recognised reference frame of every query frame (frame-aligned traversals).
+
+    One signature for the three matchers of chapter 2 (this one, section 2.5 and the
+    illumination-robust features; :func:`cinav.places.protocol_lham.match_traversals`, 2.3;
+    :func:`cinav.places.protocol_convex.match_traversals`, 2.4):
+    ``match_traversals(reference_frames, query_frames, *, method=..., size=..., **options)``.
 
     Parameters
     ----------
     reference_frames, query_frames : sequences of (h, w) frames, or arrays (n, h, w)
         Raw grey frames (any sizes: both are area-averaged to ``size``).
-    feature : str or callable, default "dct"
-        A :data:`cinav.places.features.FEATURES` name or ``frames → (n, d)``.
-    filter : {None, "vote", "sequence"}
-        None: nearest reference (Euclidean, feature space). "vote": the thesis's voting
-        filter on that stream, every reference frame a node. "sequence": SeqSLAM-style
-        sequence matching on the Euclidean difference matrix.
+    method : str or callable, default "dct"
+        The feature: a :data:`cinav.places.features.FEATURES` name or ``frames → (n, d)``.
+        Was ``feature=`` (deprecated, still accepted with a DeprecationWarning).
     size : (width, height) or None, default (256, 144)
         Common frame size (GardensPoint's 16:9); None: frames are used as given (they must
         then share one shape).
+    filter : {None, "vote", "sequence"}
+        None: nearest reference (Euclidean, feature space). "vote": the thesis's voting
+        filter on that stream (2.5), every reference frame a node. "sequence": SeqSLAM-style
+        sequence matching on the Euclidean difference matrix.
     ds, enhance, velocities
         The sequence filter (:func:`cinav.places.filters.sequence_filter`). Chosen once
         for both GardensPoint pairs (``ds = 20``, contrast window 30); see the module's
@@ -259,9 +299,9 @@ def match_traversals(
     -------
     ndarray of int, shape (n_query,)
     """
-    if filter not in _FILTERS:
-        raise ConfigError(f"match_traversals: filter must be one of {_FILTERS}, got {filter!r}")
-    fx = get_feature(feature)
+    method = renamed_method("match_traversals", method, "dct", "feature", deprecated)
+    check_choice("match_traversals: filter", filter, _FILTERS)
+    fx = get_feature(method)
 
     def prep(frames) -> np.ndarray:
         if size is None:
