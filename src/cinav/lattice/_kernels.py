@@ -11,6 +11,8 @@ import numpy as np
 try:  # numba is an optional extra
     import numba
 
+    from cinav._numba import njit
+
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover - exercised when the extra is absent
     numba = None  # type: ignore[assignment]
@@ -62,7 +64,7 @@ if HAVE_NUMBA:
     # fastmath lets LLVM vectorise the max/min; it is safe because every public entry point
     # rejects NaN and infinity before calling these kernels.
 
-    @numba.njit(parallel=True, cache=True, fastmath=True)
+    @njit(parallel=True, cache=True, fastmath=True)
     def _matmat_max(a, b, out):  # pragma: no cover - compiled
         m, kdim = a.shape
         n = b.shape[1]
@@ -77,7 +79,7 @@ if HAVE_NUMBA:
                 for j in range(n):
                     row[j] = max(row[j], aik + bk[j])
 
-    @numba.njit(parallel=True, cache=True, fastmath=True)
+    @njit(parallel=True, cache=True, fastmath=True)
     def _matmat_min(a, b, out):  # pragma: no cover - compiled
         m, kdim = a.shape
         n = b.shape[1]

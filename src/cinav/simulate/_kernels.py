@@ -25,6 +25,8 @@ import numpy as np
 try:  # numba is an optional extra
     import numba
 
+    from cinav._numba import njit
+
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover - exercised when the extra is absent
     numba = None  # type: ignore[assignment]
@@ -277,14 +279,14 @@ def render_numpy(
 
 if HAVE_NUMBA:
 
-    @numba.njit(cache=True, inline="always")
+    @njit(cache=True, inline="always")
     def _mix(x):  # pragma: no cover - compiled
         x = x + _M1
         x = (x ^ (x >> _S30)) * _M2
         x = (x ^ (x >> _S27)) * _M3
         return x ^ (x >> _S31)
 
-    @numba.njit(cache=True)
+    @njit(cache=True)
     def _span(
         buf, c, P, dx, dy, inv_norm, t, s, seg, segi, j, atlas, texinfo, sun_lo, sun_hi
     ):  # pragma: no cover - compiled
@@ -332,7 +334,7 @@ if HAVE_NUMBA:
             buf[c, r] = texel * (amb + sunb * lit)
         return r0, r1
 
-    @numba.njit(parallel=True, cache=True)
+    @njit(parallel=True, cache=True)
     def _render_kernel(
         P, key, xs, inv_norm, rows_tab, full, fulli, part, parti, atlas, texinfo, sun_lo,
         sun_hi, mats, matsi, fmat, cmat, lmap, lut, buf, tmp, hit_t, hit_s, hit_j, out,

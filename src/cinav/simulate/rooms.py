@@ -31,6 +31,8 @@ from cinav.errors import ConfigError
 try:  # numba is an optional extra
     import numba
 
+    from cinav._numba import njit
+
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover
     numba = None  # type: ignore[assignment]
@@ -216,7 +218,7 @@ def cast_numpy(origin: np.ndarray, dirs: np.ndarray, table: np.ndarray) -> tuple
 
 if HAVE_NUMBA:
 
-    @numba.njit(parallel=True, cache=True)
+    @njit(parallel=True, cache=True)
     def _cast_numba(origin, dirs, table, best, cosb, idx):  # pragma: no cover - compiled
         n = dirs.shape[0]
         m = table.shape[0]
