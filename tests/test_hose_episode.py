@@ -11,18 +11,12 @@ import pytest
 
 from cinav.errors import ConfigError
 from cinav.hose.control import ControlParams
-from cinav.hose.episode import (
-    EpisodeConfig,
-    _crossing_kinds,
-    episode_gif,
-    figure_4_5,
-    run_episode,
-    run_episodes,
-)
-from cinav.hose.metrics import hose_self_crossings
+from cinav.hose.episode import EpisodeConfig, run_episode, run_episodes
+from cinav.hose.metrics import classify_crossings, hose_self_crossings
 from cinav.hose.physics import HoseSimulator, PhysicsParams
 from cinav.hose.state import HoseState
 from cinav.hose.task import random_start
+from cinav.viz.hose import episode_gif, figure_4_5
 
 SHORT = EpisodeConfig(time_limit_s=6.0, record_frames=True, record_every_s=1.0)
 
@@ -152,7 +146,7 @@ def test_bad_config(kwargs, match):
 def test_bad_seed_and_n():
     with pytest.raises(ConfigError, match="seed"):
         run_episode(EpisodeConfig(), -1)
-    with pytest.raises(ConfigError, match="n:"):
+    with pytest.raises(ConfigError, match="episodes"):
         run_episodes(EpisodeConfig(), 0)
     with pytest.raises(ConfigError, match="config"):
         run_episode(ControlParams(), 0)
@@ -176,15 +170,15 @@ def _line_with(**nodes) -> HoseState:
 
 
 def test_loop_kinds_fold_at_a_bearing_under_a_robot_on_the_floor():
-    assert _crossing_kinds(_line_with()) == (False, False)
+    assert classify_crossings(_line_with()) == (False, False)
     # segments 18 and 21 cross beside robot 1's bearing (node 20): a fold the bearing allows
-    assert _crossing_kinds(_line_with(n21=(-0.93, 0.03), n22=(-0.93, -0.03))) == (True, False)
+    assert classify_crossings(_line_with(n21=(-0.93, 0.03), n22=(-0.93, -0.03))) == (True, False)
     # segment 10 comes back under robot 1 (x = -1.0) and crosses segment 19 there
     under = _line_with(n10=(-0.97, 0.04), n11=(-0.97, -0.04))
-    assert _crossing_kinds(under) == (False, False)
+    assert classify_crossings(under) == (False, False)
     # the same 0.25 m further forward, between the robots: a loop on the open floor
     floor = _line_with(n10=(-0.72, 0.04), n11=(-0.72, -0.04))
-    assert _crossing_kinds(floor) == (False, True)
+    assert classify_crossings(floor) == (False, True)
     assert hose_self_crossings(floor.hose) == 1
 
 

@@ -12,6 +12,7 @@ from cinav.hose.metrics import (
     hose_self_crossings,
     max_hose_strain,
     min_robot_distance,
+    self_crossing_pairs,
 )
 from cinav.hose.state import HoseGeometry, HoseState
 
@@ -88,6 +89,88 @@ def test_self_crossings_hand_cases():
     # a figure eight, open at (1, 0), its crossing (t = pi and 2 pi) inside segments, crosses once
     t = np.linspace(np.pi / 2 + 0.1, 5 * np.pi / 2 - 0.1, 157)
     assert hose_self_crossings(np.column_stack([np.sin(t), np.sin(t) * np.cos(t)])) == 1
+
+
+@pytest.mark.parametrize(
+    "hose, pairs",
+    [
+        # the issue's hose: four collinear segments, the last one crosses segment 3 only
+        ([[0, 0], [1, 0], [2, 0], [3, 0], [4, 0], [4, 1], [3.5, -1]], [(3, 5)]),
+        # a proper X: segment 2 comes back down across segment 0
+        ([[0, 0], [2, 0], [2, 1], [1, -1]], [(0, 2)]),
+        # collinear overlap: segment 2 runs back along segment 0 over [0.5, 1.5]
+        # (segment 2 ends on segment 0 as well)
+        ([[0, 0], [2, 0], [2, 1], [1.5, 0], [0.5, 0]], [(0, 2), (0, 3)]),
+        # collinear and disjoint: back on the line y = 0 but beyond segment 0's end
+        ([[0, 0], [1, 0], [1, 1], [3, 1], [3, 0], [2, 0]], []),
+        # collinear, touching end to end: segment 3 ends where segment 0 starts
+        ([[0, 0], [1, 0], [1, 1], [-1, 0], [0, 0]], [(0, 3)]),
+        # an end point touching the middle of a segment
+        ([[0, 0], [2, 0], [2, 1], [1, 0]], [(0, 2)]),
+        # adjacent segments share their joint and do not count, even folded back fully
+        ([[0, 0], [1, 0], [0, 0]], []),
+    ],
+)
+def test_self_crossing_pairs_hand_cases(hose, pairs):
+    assert self_crossing_pairs(hose) == pairs
+    assert hose_self_crossings(hose) == len(pairs)
+
+
+def _exact_pairs(nodes: list[tuple[int, int]]) -> list[tuple[int, int]]:
+    """Brute force in integers: closed segments (j, k), k >= j + 2, with a common point."""
+
+    def orient(p, q, r):
+        return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+
+    def on(p, q, r):  # r collinear with p q: within the box
+        return min(p[0], q[0]) <= r[0] <= max(p[0], q[0]) and min(p[1], q[1]) <= r[1] <= max(
+            p[1], q[1]
+        )
+
+    def meet(p1, p2, q1, q2):
+        d1, d2, d3, d4 = (
+            orient(p1, p2, q1),
+            orient(p1, p2, q2),
+            orient(q1, q2, p1),
+            orient(q1, q2, p2),
+        )
+        if d1 * d2 < 0 and d3 * d4 < 0:
+            return True
+        return (
+            (d1 == 0 and on(p1, p2, q1))
+            or (d2 == 0 and on(p1, p2, q2))
+            or (d3 == 0 and on(q1, q2, p1))
+            or (d4 == 0 and on(q1, q2, p2))
+        )
+
+    m = len(nodes) - 1
+    return [
+        (j, k)
+        for j in range(m)
+        for k in range(j + 2, m)
+        if meet(nodes[j], nodes[j + 1], nodes[k], nodes[k + 1])
+    ]
+
+
+def test_self_crossing_pairs_match_exact_integer_reference():
+    """Random walks on a 5 × 5 integer grid: many collinear, touching and overlapping pairs,
+    where the orientations are exact and the tolerances play no part."""
+    rng = np.random.default_rng(0)
+    collinear = {True: 0, False: 0}  # collinear non-adjacent pairs that meet / do not
+    for _ in range(300):
+        nodes = [tuple(int(v) for v in row) for row in rng.integers(0, 5, size=(8, 2))]
+        exact = _exact_pairs(nodes)
+        assert self_crossing_pairs(np.array(nodes, dtype=float)) == exact
+        p = np.array(nodes)
+        for j in range(7):
+            for k in range(j + 2, 7):
+                (ax, ay), (bx, by), (cx, cy), (dx, dy) = p[j], p[j + 1], p[k], p[k + 1]
+                on_c = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax) == 0
+                on_d = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax) == 0
+                if on_c and on_d:
+                    collinear[(j, k) in exact] += 1
+    # the walks hold both kinds the old episode test got wrong
+    assert collinear[True] > 20 and collinear[False] > 20
 
 
 def test_strain_and_distance_hand_cases():

@@ -15,8 +15,6 @@ hose_app = typer.Typer(
     no_args_is_help=True,
 )
 
-BACKENDS = ("default", "mujoco")
-
 
 @hose_app.command("simulate")
 def simulate(
@@ -25,51 +23,63 @@ def simulate(
         typer.Option(
             "--out",
             "-o",
-            help="Output folder (created if missing): summary.json, episodes.json.",
+            help="Output folder (created if missing): summary.json, episodes.json, config.yaml.",
         ),
     ],
     episodes: Annotated[int, typer.Option("--episodes", "-n", help="Episodes (≥ 1).")] = 10,
     seed: Annotated[int, typer.Option("--seed", help="Base seed (≥ 0).")] = 0,
+    config_file: Annotated[
+        Path | None,
+        typer.Option(
+            "--config",
+            help="EpisodeConfig as YAML or JSON (e.g. a run's config.yaml); the options below "
+            "override its fields.",
+        ),
+    ] = None,
     video: Annotated[
         bool, typer.Option("--video", help="Also write episode_000.gif with the overlays.")
     ] = False,
-    physics: Annotated[str, typer.Option("--physics", help="default or mujoco.")] = "default",
-    renderer: Annotated[str, typer.Option("--renderer", help="default or mujoco.")] = "default",
-    loss: Annotated[float, typer.Option("--loss", help="Radio packet loss in [0, 1].")] = 0.0,
+    physics: Annotated[
+        str | None, typer.Option("--physics", help="Field physics: default or mujoco.")
+    ] = None,
+    renderer: Annotated[
+        str | None, typer.Option("--renderer", help="Field renderer: default or mujoco.")
+    ] = None,
+    loss: Annotated[
+        float | None, typer.Option("--loss", help="Field loss: radio packet loss in [0, 1].")
+    ] = None,
     time_limit: Annotated[
-        float, typer.Option("--time-limit", help="Seconds of simulated time per episode.")
-    ] = 180.0,
+        float | None,
+        typer.Option("--time-limit", help="Field time_limit_s: simulated seconds per episode."),
+    ] = None,
 ) -> None:
     """Run episodes from random starts (4.2.1) and write their metrics and a summary.
 
-    Episode k runs with seed (SEED, k): ``run_episode(config, (seed, k))`` repeats it.
+    Episode k runs with seed (SEED, k): ``run_episode(config, (seed, k))`` repeats it. The
+    resolved config is written as config.yaml; ``--config OUT/config.yaml`` with the same
+    ``--episodes`` and ``--seed`` repeats the run.
     """
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
+    from cinav.config import load_config, save_config
     from cinav.errors import ConfigError
-    from cinav.hose.episode import EpisodeConfig, episode_gif, run_episodes
+    from cinav.hose.episode import EpisodeConfig, run_episodes
     from cinav.io import atomic_write_bytes, atomic_write_json, to_jsonable
+    from cinav.viz.hose import episode_gif
 
-    if episodes < 1:
-        raise ConfigError(f"--episodes must be ≥ 1, got {episodes}")
-    if seed < 0:
-        raise ConfigError(f"--seed must be ≥ 0, got {seed}")
-    for name, value in (("--physics", physics), ("--renderer", renderer)):
-        if value not in BACKENDS:
-            raise ConfigError(f"{name} must be one of {', '.join(BACKENDS)}, got {value!r}")
-    if not 0.0 <= loss <= 1.0:
-        raise ConfigError(f"--loss must be a probability in [0, 1], got {loss}")
-    if not time_limit > 0:
-        raise ConfigError(f"--time-limit must be > 0 s, got {time_limit}")
-    config = EpisodeConfig(physics=physics, renderer=renderer, loss=loss, time_limit_s=time_limit)
+    fields = {"physics": physics, "renderer": renderer, "loss": loss, "time_limit_s": time_limit}
+    overrides = {k: v for k, v in fields.items() if v is not None}
+    if config_file is not None:
+        config = load_config(config_file, EpisodeConfig, **overrides)
+    else:
+        config = EpisodeConfig.from_dict(overrides)
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {out}: exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
 
     with Progress(
         TextColumn("episodes"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[last]}")
     ) as bar:
-        task = bar.add_task("episodes", total=episodes, last="")
+        task = bar.add_task("episodes", total=max(episodes, 0), last="")
 
         def progress(k: int, res) -> None:
             bar.update(
@@ -82,8 +92,10 @@ def simulate(
         summary = run_episodes(
             config, episodes, seed, progress=progress, record=(0,) if video else ()
         )
+    out.mkdir(parents=True, exist_ok=True)
     recorded = summary.pop("recorded", {})
     records = summary.pop("records")
+    config_path = save_config(out / "config.yaml", config)
     atomic_write_json(out / "episodes.json", to_jsonable({"seed": seed, "episodes": records}))
     atomic_write_json(out / "summary.json", to_jsonable(summary))
     typer.echo(
@@ -92,7 +104,7 @@ def simulate(
         f", loops in {summary['loops']}, curvature error {summary['curvature_error_mean']:.4f}"
         f", {summary['realtime_factor']:.1f}× real time"
     )
-    typer.echo(f"wrote {out / 'summary.json'} and {out / 'episodes.json'}")
+    typer.echo(f"wrote {out / 'summary.json'}, {out / 'episodes.json'} and {config_path}")
     if video:
         path = atomic_write_bytes(out / "episode_000.gif", episode_gif(recorded[0]))
         typer.echo(f"wrote {path}")

@@ -15,11 +15,14 @@ from cinav.errors import InputError
 from cinav.hose.state import HoseGeometry, HoseState
 
 __all__ = [
+    "KINK_SEGMENTS",
     "EpisodeMetrics",
+    "classify_crossings",
     "floor_curvature",
     "hose_self_crossings",
     "max_hose_strain",
     "min_robot_distance",
+    "self_crossing_pairs",
 ]
 
 
@@ -37,8 +40,8 @@ def _points(name: str, value: object, min_rows: int = 2) -> np.ndarray:
     return arr
 
 
-def hose_self_crossings(hose: np.ndarray) -> int:
-    """Number of pairs of non-adjacent hose segments that intersect.
+def self_crossing_pairs(hose: np.ndarray) -> list[tuple[int, int]]:
+    """Pairs of non-adjacent hose segments that share a point: the hose crossing itself.
 
     Parameters
     ----------
@@ -47,53 +50,163 @@ def hose_self_crossings(hose: np.ndarray) -> int:
 
     Returns
     -------
-    int
-        Pairs ``(j, k)`` with ``k >= j + 2`` whose closed segments intersect (a loop gives at least
-        one).
+    list of (int, int)
+        Pairs ``(j, k)``, ``k >= j + 2``, in increasing order, whose closed segments have a point
+        in common: a proper crossing, an end point lying on the other segment (touching), or
+        collinear segments that overlap or meet end to end. Collinear segments with a gap between
+        them do not count, nor do adjacent segments, which always share their joint.
+
+    Notes
+    -----
+    The thesis's transport condition "Robots must be separated enough to avoid that the hose
+    forms loops" (4.2.1) is what this measures. Orientation tests on all pairs at once
+    (broadcast, ``(n - 1)²`` pairs); orientations within ``1e-12 · scale²`` of zero count as
+    collinear, and a collinear end point counts only when it lies within the other segment's
+    bounding box.
+
+    Examples
+    --------
+    >>> self_crossing_pairs([[0, 0], [1, 0], [1, 1], [0.5, -1]])
+    [(0, 2)]
+    >>> self_crossing_pairs([[0, 0], [1, 0], [2, 0], [3, 0], [4, 0], [4, 1], [3.5, -1]])
+    [(3, 5)]
+    """
+    p = _points("hose", hose)[:, :2]
+    a, b = p[:-1], p[1:]
+    m = a.shape[0]
+    if m < 3:
+        return []
+    ai, bi = a[:, None], b[:, None]
+    aj, bj = a[None, :], b[None, :]
+    d1 = _orient(ai, bi, aj)
+    d2 = _orient(ai, bi, bj)
+    d3 = _orient(aj, bj, ai)
+    d4 = _orient(aj, bj, bi)
+    scale = np.abs(p).max() + 1.0
+    eps = 1e-12 * scale * scale
+    proper = (((d1 > eps) & (d2 < -eps)) | ((d1 < -eps) & (d2 > eps))) & (
+        ((d3 > eps) & (d4 < -eps)) | ((d3 < -eps) & (d4 > eps))
+    )
+    touch = _on_segment(ai, bi, aj, d1, eps) | _on_segment(ai, bi, bj, d2, eps)
+    touch |= _on_segment(aj, bj, ai, d3, eps) | _on_segment(aj, bj, bi, d4, eps)
+    hit = np.triu(proper | touch, k=2)
+    return [(int(j), int(k)) for j, k in zip(*np.nonzero(hit), strict=True)]
+
+
+def _orient(p1: np.ndarray, p2: np.ndarray, p3: np.ndarray) -> np.ndarray:
+    """Twice the signed area of the triangles ``p1 p2 p3`` (> 0: counter-clockwise)."""
+    return (p2[..., 0] - p1[..., 0]) * (p3[..., 1] - p1[..., 1]) - (p2[..., 1] - p1[..., 1]) * (
+        p3[..., 0] - p1[..., 0]
+    )
+
+
+def _on_segment(
+    p1: np.ndarray, p2: np.ndarray, q: np.ndarray, d: np.ndarray, eps: float
+) -> np.ndarray:
+    """Whether ``q`` lies on the closed segment ``p1 p2``, given ``d = orient(p1, p2, q)``."""
+    within = (np.minimum(p1[..., 0], p2[..., 0]) - 1e-12 <= q[..., 0]) & (
+        q[..., 0] <= np.maximum(p1[..., 0], p2[..., 0]) + 1e-12
+    )
+    within &= (np.minimum(p1[..., 1], p2[..., 1]) - 1e-12 <= q[..., 1]) & (
+        q[..., 1] <= np.maximum(p1[..., 1], p2[..., 1]) + 1e-12
+    )
+    return (np.abs(d) <= eps) & within
+
+
+def hose_self_crossings(hose: np.ndarray) -> int:
+    """Number of pairs of non-adjacent hose segments that intersect (:func:`self_crossing_pairs`).
 
     Examples
     --------
     >>> hose_self_crossings([[0, 0], [1, 0], [1, 1], [0.5, -1]])
     1
     """
-    p = _points("hose", hose)[:, :2]
-    a, b = p[:-1], p[1:]
-    m = a.shape[0]
-    if m < 3:
-        return 0
+    return len(self_crossing_pairs(hose))
 
-    def orient(p1, p2, p3):
-        return (p2[..., 0] - p1[..., 0]) * (p3[..., 1] - p1[..., 1]) - (p2[..., 1] - p1[..., 1]) * (
-            p3[..., 0] - p1[..., 0]
-        )
 
-    ai, bi = a[:, None], b[:, None]
-    aj, bj = a[None, :], b[None, :]
-    d1 = orient(ai, bi, aj)
-    d2 = orient(ai, bi, bj)
-    d3 = orient(aj, bj, ai)
-    d4 = orient(aj, bj, bi)
-    scale = np.abs(p).max() + 1.0
-    eps = 1e-12 * scale * scale
-    proper = (((d1 > eps) & (d2 < -eps)) | ((d1 < -eps) & (d2 > eps))) & (
-        ((d3 > eps) & (d4 < -eps)) | ((d3 < -eps) & (d4 > eps))
-    )
+#: A crossing whose two segments both lie within this many segments of one robot's node is a
+#: fold at that robot's bearing (:func:`classify_crossings`).
+KINK_SEGMENTS = 3
 
-    # touching or collinear overlap: an endpoint on the other segment
-    def on_seg(p1, p2, q, d):
-        within = (np.minimum(p1[..., 0], p2[..., 0]) - 1e-12 <= q[..., 0]) & (
-            q[..., 0] <= np.maximum(p1[..., 0], p2[..., 0]) + 1e-12
-        )
-        within &= (np.minimum(p1[..., 1], p2[..., 1]) - 1e-12 <= q[..., 1]) & (
-            q[..., 1] <= np.maximum(p1[..., 1], p2[..., 1]) + 1e-12
-        )
-        return (np.abs(d) <= eps) & within
 
-    touch = on_seg(ai, bi, aj, d1) | on_seg(ai, bi, bj, d2) | on_seg(aj, bj, ai, d3)
-    touch |= on_seg(aj, bj, bi, d4)
-    hit = proper | touch
-    j, k = np.triu_indices(m, k=2)
-    return int(np.count_nonzero(hit[j, k]))
+def classify_crossings(
+    state: HoseState, pairs: list[tuple[int, int]] | None = None
+) -> tuple[bool, bool]:
+    """Whether the hose crosses itself only in folds at bearings, and whether on the open floor.
+
+    Parameters
+    ----------
+    state : HoseState
+    pairs : list of (int, int), optional
+        :func:`self_crossing_pairs` of ``state.hose`` when already computed.
+
+    Returns
+    -------
+    (bool, bool)
+        ``(all crossings are bearing folds, some crossing lies on the open floor)``;
+        ``(False, False)`` without a crossing.
+
+    Notes
+    -----
+    A crossing ``(j, k)`` is a *bearing fold* when both segments lie within
+    :data:`KINK_SEGMENTS` segments of the same robot's node (the hose folding under a robot,
+    which the free-rotating bearing allows), *under a robot* when the crossing point lies inside
+    a robot's footprint (the hose passing under the body), and *on the floor* otherwise: a loop
+    of the kind 4.2.1's transport conditions rule out.
+    """
+    hose = np.asarray(state.hose, dtype=float)
+    if pairs is None:
+        pairs = self_crossing_pairs(hose)
+    if not pairs:
+        return False, False
+    geom = state.geometry
+    nodes = geom.attach_nodes
+
+    def near(seg: int, node: int) -> bool:
+        return node - KINK_SEGMENTS <= seg < node + KINK_SEGMENTS
+
+    folds = [any(near(j, n) and near(k, n) for n in nodes) for j, k in pairs]
+    robots = np.asarray(state.robots, dtype=float)
+    c, s = np.cos(robots[:, 2]), np.sin(robots[:, 2])
+    on_floor = False
+    for (j, k), fold in zip(pairs, folds, strict=True):
+        if fold:
+            continue
+        p = _intersection(hose[j], hose[j + 1], hose[k], hose[k + 1])
+        rel = p - robots[:, :2]
+        fwd = rel[:, 0] * c + rel[:, 1] * s
+        lat = rel[:, 1] * c - rel[:, 0] * s
+        under = (np.abs(fwd) <= geom.robot_length_m / 2) & (np.abs(lat) <= geom.robot_width_m / 2)
+        if not under.any():
+            on_floor = True
+            break
+    return all(folds), on_floor
+
+
+def _intersection(p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    """A point common to the closed segments p1-p2 and q1-q2 (known to meet)."""
+    r, d = p2 - p1, q2 - q1
+    den = r[0] * d[1] - r[1] * d[0]
+    if abs(den) < 1e-15:  # collinear overlap: an end point of one inside the other
+        return _collinear_common_point(p1, p2, q1, q2)
+    t = ((q1[0] - p1[0]) * d[1] - (q1[1] - p1[1]) * d[0]) / den
+    return p1 + min(max(t, 0.0), 1.0) * r
+
+
+def _collinear_common_point(
+    p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarray
+) -> np.ndarray:
+    """An end point of one of two collinear segments that lies within the other."""
+    if np.allclose(p1, p2):
+        return 0.5 * (p1 + p2)
+    if np.allclose(q1, q2):
+        return 0.5 * (q1 + q2)
+    for point, (u, v) in ((q1, (p1, p2)), (q2, (p1, p2)), (p1, (q1, q2)), (p2, (q1, q2))):
+        w = v - u
+        s = float((point - u) @ w) / float(w @ w)
+        if -1e-12 <= s <= 1.0 + 1e-12:
+            return np.array(point, dtype=float)
+    return np.array(q1, dtype=float)
 
 
 def max_hose_strain(hose: np.ndarray, geometry: HoseGeometry | None = None) -> float:
@@ -164,7 +277,11 @@ class EpisodeMetrics:
     Notes
     -----
     Every state counts equally, so feed states at a fixed interval (e.g. every camera frame).
-    The fraction in band counts ``band[0] < c < band[1]``, as in Algorithm 4.2 (iii).
+    The fraction in band counts ``band[0] < c < band[1]``, as in Algorithm 4.2 (iii). States
+    with a self-crossing (:func:`self_crossing_pairs`) are counted, and split by
+    :func:`classify_crossings` into those with bearing folds only
+    (``states_with_only_bearing_folds``) and those with a crossing on the open floor
+    (``states_with_floor_crossings``).
     """
 
     def __init__(self, band: tuple[float, float] = (0.15, 0.30)) -> None:
@@ -180,6 +297,8 @@ class EpisodeMetrics:
         self.min_distance = np.inf
         self.max_self_crossings = 0
         self.states_with_crossings = 0
+        self.states_with_only_bearing_folds = 0
+        self.states_with_floor_crossings = 0
 
     def update(self, state: HoseState) -> None:
         """Add one state."""
@@ -190,9 +309,13 @@ class EpisodeMetrics:
         self.peak_attachment_force = np.maximum(self.peak_attachment_force, force)
         self.max_strain = max(self.max_strain, max_hose_strain(state.hose, state.geometry))
         self.min_distance = min(self.min_distance, min_robot_distance(state.robots))
-        crossings = hose_self_crossings(state.hose)
-        self.max_self_crossings = max(self.max_self_crossings, crossings)
-        self.states_with_crossings += int(crossings > 0)
+        pairs = self_crossing_pairs(state.hose)
+        self.max_self_crossings = max(self.max_self_crossings, len(pairs))
+        if pairs:
+            folds_only, on_floor = classify_crossings(state, pairs)
+            self.states_with_crossings += 1
+            self.states_with_only_bearing_folds += int(folds_only)
+            self.states_with_floor_crossings += int(on_floor)
         self.n_states += 1
 
     @property

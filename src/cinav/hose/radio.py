@@ -171,8 +171,28 @@ COMMANDS: dict[str, CommandSpec] = {
         ),
     )
 }
-assert all(len(c) == COMMAND_LENGTH and "Z" not in c for c in COMMANDS)
-assert max(HEADER_LENGTH + s.width for s in COMMANDS.values()) == 16  # "up to 16"
+
+
+def _check_vocabulary(commands: dict[str, CommandSpec]) -> None:
+    """The packet format's limits on a command vocabulary (Algorithm C.1).
+
+    Raises
+    ------
+    ConfigError
+        When a code is not ``COMMAND_LENGTH`` characters or holds the start byte ``Z``, or a
+        packet would exceed the thesis's "up to 16" characters.
+    """
+    bad = [c for c in commands if len(c) != COMMAND_LENGTH or "Z" in c]
+    if bad:
+        raise ConfigError(
+            f"commands: expected {COMMAND_LENGTH}-character codes without 'Z', got {bad}"
+        )
+    longest = max(HEADER_LENGTH + spec.width for spec in commands.values())
+    if longest > 16:
+        raise ConfigError(f"commands: packets of up to 16 characters, got {longest}")
+
+
+_check_vocabulary(COMMANDS)
 
 #: The speed-level commands of Algorithm 4.2 (``fast`` / ``cruise`` / ``stop``).
 SPEED_COMMANDS = {"fast": "MORFA", "cruise": "MORAE", "stop": "MORST"}

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -48,13 +49,17 @@ def _event_times(trace: dict[str, Any], n: int = 6) -> list[float]:
     return [float(t[k]) for k in sorted(picks)[:n]]
 
 
-def run_hose_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResult:
+def run_hose_chapter(
+    *, seed: int = 0, quick: bool = False, data_dir: Path | None = None
+) -> ChapterResult:
     """Run the chapter-4 episodes; see the module docstring.
 
     ``quick``: 3 episodes; full: 20. Every episode runs to the goal (leader x ≥ 1.8 m), out of
     view or the 180 s limit; the first one records its frames for the figure-4.5-like strip.
+    ``data_dir`` (the optional real data) is not used: the chapter is all simulated.
     """
-    from cinav.hose.episode import EpisodeConfig, figure_4_5, run_episodes
+    from cinav.hose.episode import EpisodeConfig, run_episodes
+    from cinav.viz.hose import figure_4_5
 
     n = 3 if quick else 20
     config = EpisodeConfig(record_every_s=0.5)

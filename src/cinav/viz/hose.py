@@ -1,0 +1,131 @@
+"""Hose-transport figures (thesis chapter 4): figure 4.5's strip of frames and an episode GIF.
+
+Both take an :class:`~cinav.hose.episode.EpisodeResult` of an episode run with
+``record_frames=True`` (its overlay frames) and return file bytes; the report and the CLI
+write them. Drawing uses :class:`matplotlib.figure.Figure` directly: no backend is selected and
+no process-wide state changes.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from cinav._checks import check_int, check_real
+from cinav.errors import ConfigError
+from cinav.hose.camera import OverheadCamera
+
+if TYPE_CHECKING:
+    from cinav.hose.episode import EpisodeResult
+
+__all__ = ["episode_gif", "figure_4_5"]
+
+#: The task area's floor (4.2.1, m) that :func:`figure_4_5` crops each frame to.
+_TASK_AREA = np.array([[-1.2, -0.6], [2.1, -0.6], [2.1, 0.6], [-1.2, 0.6]])
+
+
+def _frames(result: EpisodeResult) -> list[tuple[float, np.ndarray]]:
+    frames = result.frames_recorded
+    if not frames:
+        raise ConfigError("result: no recorded frames; run the episode with record_frames=True")
+    return frames
+
+
+def _pick(frames: list[tuple[float, np.ndarray]], k: int) -> list[tuple[float, np.ndarray]]:
+    """``k`` frames spread evenly over ``frames`` (all of them if there are no more)."""
+    if len(frames) <= k:
+        return list(frames)
+    idx = np.round(np.linspace(0, len(frames) - 1, k)).astype(int)
+    return [frames[i] for i in idx]
+
+
+def episode_gif(result: EpisodeResult, *, scale: float = 0.5, fps: float | None = None) -> bytes:
+    """An animated GIF of an episode's recorded overlay frames (Pillow), downsampled.
+
+    Parameters
+    ----------
+    result : EpisodeResult
+        Of an episode run with ``record_frames=True``.
+    scale : float
+        Size factor of the frames (0.5: 320 × 240).
+    fps : float, optional
+        Frames per second of the GIF; default real time times 4.
+
+    Raises
+    ------
+    ConfigError
+        When the episode recorded no frames.
+    """
+    from PIL import Image
+
+    frames = _frames(result)
+    scale = check_real("scale", scale, low=0.05, high=1.0)
+    h, w = frames[0][1].shape[:2]
+    size = (max(1, int(w * scale)), max(1, int(h * scale)))
+    images = [Image.fromarray(img).resize(size, Image.Resampling.BILINEAR) for _, img in frames]
+    if fps is None:
+        dt = frames[1][0] - frames[0][0] if len(frames) > 1 else 1.0
+        fps = 4.0 / max(dt, 1e-3)
+    duration = round(1000.0 / check_real("fps", fps, low=0.1, high=100.0))
+    buf = io.BytesIO()
+    images[0].save(
+        buf, format="GIF", save_all=True, append_images=images[1:], duration=duration, loop=0
+    )
+    return buf.getvalue()
+
+
+def figure_4_5(
+    result: EpisodeResult, *, n_frames: int = 6, times: Sequence[float] | None = None
+) -> bytes:
+    """A strip of overlay frames of an episode, like the thesis's figure 4.5 (PNG bytes).
+
+    Figure 4.5 shows six frames of one realisation, the robots marked with their state and the
+    hose segments in red. Here: the recorded frames nearest to ``times`` (s), or ``n_frames``
+    frames spread evenly over the recorded ones, each cropped to the task area's floor.
+
+    Raises
+    ------
+    ConfigError
+        When the episode recorded no frames.
+    """
+    from matplotlib.figure import Figure
+
+    from cinav.viz.staircase import png_bytes
+
+    frames = _frames(result)
+    if times is None:
+        frames = _pick(frames, check_int("n_frames", n_frames, low=1))
+    else:
+        stamps = np.array([t for t, _ in frames])
+        frames = [frames[int(np.argmin(np.abs(stamps - float(t))))] for t in times]
+    u0, v0, u1, v1 = _crop(frames[0][1].shape[:2])
+    ncols = 2 if len(frames) > 1 else 1
+    nrows = math.ceil(len(frames) / ncols)
+    aspect = (v1 - v0) / (u1 - u0)
+    fig = Figure(figsize=(6.0 * ncols, 6.0 * aspect * nrows + 0.35 * nrows))
+    axes = fig.subplots(nrows, ncols, squeeze=False)
+    for j, ax in enumerate(axes.ravel()):
+        ax.axis("off")
+        if j < len(frames):
+            t, img = frames[j]
+            ax.imshow(img[v0:v1, u0:u1])
+            ax.set_title(f"({chr(ord('a') + j)}) t = {t:.1f} s", fontsize=9)
+    fig.tight_layout()
+    return png_bytes(fig, dpi=100)
+
+
+def _crop(shape: tuple[int, int]) -> tuple[int, int, int, int]:
+    """Pixel box ``(u0, v0, u1, v1)`` of the task area seen by the default camera, with
+    margins for the robots' height and the labels above them (the whole frame otherwise)."""
+    h, w = shape
+    cam = OverheadCamera()
+    if (h, w) != (cam.height, cam.width):
+        return 0, 0, w, h
+    corners = cam.floor_to_image(_TASK_AREA)
+    u0, v0 = np.maximum(corners.min(axis=0) - np.array([30, 70]), 0).astype(int)
+    u1, v1 = np.minimum(corners.max(axis=0) + np.array([30, 15]), [w, h]).astype(int)
+    return int(u0), int(v0), int(u1), int(v1)
