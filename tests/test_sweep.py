@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 import subprocess
 import sys
 import time
@@ -161,6 +162,43 @@ def test_example_specs_are_valid(path):
     assert 1 <= len(spec.cells()) <= 24
 
 
+def test_spec_round_trips_and_the_resolved_spec_is_a_spec():
+    from cinav.sweep import SweepSpec
+
+    spec = parse_spec(TINY, source="tiny.yaml")
+    assert SweepSpec.from_dict(spec.to_dict()) == spec
+    resolved = spec.resolved()
+    assert resolved["defaults"] == {"noise": 0.1}  # the only parameter not given
+    again = parse_spec(resolved, source="spec.yaml")
+    assert again.defaults == {"noise": 0.1} and SweepSpec.from_dict(again.to_dict()) == again
+    assert [c.key for c in again.cells()] == [c.key for c in spec.cells()]
+    assert again.resolved() == resolved  # feeding it back writes the same spec.yaml
+    with pytest.raises(ConfigError, match=r"spec\.yaml: cells: the spec says 5 cells but its grid"):
+        parse_spec({**resolved, "cells": 5}, source="spec.yaml")
+    with pytest.raises(
+        ConfigError, match=r"spec\.yaml: defaults\.n_samples: also in grid or fixed"
+    ):
+        parse_spec({**resolved, "defaults": {"n_samples": 3}}, source="spec.yaml")
+
+
+def test_config_values_go_under_the_spec_fixed(tmp_path):
+    spec_path = _write(tmp_path / "s.yaml", {**TINY, "fixed": {"n_samples": 40}})
+    config = tmp_path / "fixed.json"
+    config.write_text(json.dumps({"n_samples": 99, "n_features": 12, "n_true": 3}))
+    spec = load_spec(spec_path, config=config)
+    # the spec's own fixed value wins; the others become fixed values
+    assert spec.fixed == {"n_samples": 40, "n_features": 12, "n_true": 3}
+    assert [c.key for c in spec.cells()] == [c.key for c in parse_spec(TINY).cells()]
+    (tmp_path / "wrapped.yaml").write_text("config:\n  noise: 0.2\n")
+    assert load_spec(spec_path, config=tmp_path / "wrapped.yaml").fixed["noise"] == 0.2
+    for text, says in (('{"alpha": 1}', "alpha: unknown parameter of laam-endmembers"),
+                       ('{"n_true": "x"}', "n_true: expected an integer"),
+                       ("[1, 2]", "expected a mapping")):  # fmt: skip
+        config.write_text(text)
+        with pytest.raises(ConfigError, match=f"^{re.escape(str(config))}: .*{re.escape(says)}"):
+            load_spec(spec_path, config=config)
+
+
 def test_cells_are_seeded_and_their_numbers_mean_something():
     params = (
         parse_spec(
@@ -277,6 +315,33 @@ def test_cli_runs_a_sweep(tmp_path, capsys):
     assert "6 cells of laam-endmembers: 6 run now (0 failed)" in capsys.readouterr().out
     assert main(["sweep", str(spec), "--out", str(out), "--workers", "1"]) == 0
     assert "0 run now (0 failed), 6 already done" in capsys.readouterr().out
+
+
+def test_cli_config_and_the_written_spec_repeat_the_run(tmp_path, capsys):
+    spec = _write(tmp_path / "s.yaml", {**TINY, "fixed": {"n_samples": 40}})
+    config = _write(tmp_path / "fixed.yaml", {"n_features": 12, "n_true": 3})
+    out, out2 = tmp_path / "out", tmp_path / "out2"
+    assert main(["sweep", str(spec), "--config", str(config), "--out", str(out), "-n", "1"]) == 0
+    assert main(["sweep", str(out / "spec.yaml"), "--out", str(out2), "-n", "1"]) == 0
+    assert (out / "spec.yaml").read_text() == (out2 / "spec.yaml").read_text()
+    timing = ("elapsed_s", "fit_seconds", "worker")
+
+    def untimed(folder):
+        return sorted(
+            (
+                {k: v for k, v in r.items() if k not in timing}
+                for r in _rows(folder / "results.csv")
+            ),
+            key=lambda r: r["key"],
+        )
+
+    assert untimed(out) == untimed(out2) and len(untimed(out)) == 6
+    assert {r["key"] for r in untimed(out)} == {c.key for c in parse_spec(TINY).cells()}
+    bad = _write(tmp_path / "bad.yaml", {"n_featurez": 12})
+    capsys.readouterr()
+    assert main(["sweep", str(spec), "--config", str(bad), "--out", str(tmp_path / "o3")]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"cinav: error: {bad}: n_featurez: unknown parameter") and "\n" not in err
 
 
 def test_cli_bad_spec_is_one_line_and_exit_1(tmp_path, capsys):

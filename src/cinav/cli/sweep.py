@@ -12,7 +12,11 @@ __all__ = ["register", "sweep"]
 
 def sweep(
     spec: Annotated[
-        Path, typer.Argument(help="Sweep spec (YAML: experiment, grid, fixed, quick).")
+        Path,
+        typer.Argument(
+            help="Sweep spec (YAML: experiment, grid, fixed, quick); OUT/spec.yaml of a run "
+            "is one and repeats it."
+        ),
     ],
     out: Annotated[
         Path,
@@ -34,11 +38,21 @@ def sweep(
             "--wait", help="Seconds to wait for the scheduler to answer and a worker to join."
         ),
     ] = 30.0,
+    config: Annotated[
+        Path | None,
+        typer.Option(
+            "--config",
+            help="YAML/JSON mapping of experiment parameters, merged under the spec's "
+            "fixed: values (the spec's grid and fixed win).",
+        ),
+    ] = None,
 ) -> None:
     """Run every cell of SPEC not yet in OUT/results.csv (failed cells are retried).
 
     Rows are written as cells finish; an interrupted run keeps every finished cell, and
-    running the same command again does the rest.
+    running the same command again does the rest. OUT/spec.yaml is the resolved spec (every
+    parameter's value, the --config values among the fixed ones): ``cinav sweep
+    OUT/spec.yaml --out OUT2`` repeats the run.
     """
     from rich.progress import (
         BarColumn,
@@ -50,7 +64,7 @@ def sweep(
 
     from cinav.sweep import load_spec, run_sweep
 
-    loaded = load_spec(spec)
+    loaded = load_spec(spec, config=config)
     with Progress(
         TextColumn("cells"),
         BarColumn(),

@@ -86,7 +86,10 @@ def _row(cell: Cell, outcome: Mapping[str, Any]) -> dict[str, Any]:
 def _write_spec(spec: SweepSpec, path: Path) -> None:
     import yaml
 
-    text = "# resolved by cinav sweep: the grid, fixed values and every default used\n"
+    text = (
+        "# resolved by cinav sweep: the grid, fixed values and every default used;\n"
+        "# a spec itself: cinav sweep THIS_FILE --out DIR repeats the run\n"
+    )
     text += yaml.safe_dump(spec.resolved(), sort_keys=False, allow_unicode=True)
     atomic_write_text(path, text)
 

@@ -15,10 +15,25 @@ and rooms of appendices D–E) are grids; a spec says which::
 Every cell's parameters are complete (grid and fixed values over the experiment's
 defaults) and typed, and its key is a hash of the experiment's name and those parameters:
 the same cell has the same key in every run, which is how a rerun finds what is done.
+
+**The resolved spec.** A run writes ``DIR/spec.yaml``: the spec with two more keys,
+``defaults`` (the value of every parameter neither in ``grid`` nor in ``fixed``) and
+``cells`` (their number). It is a spec itself: read back, ``defaults`` pins those values
+(as ``fixed`` does, so a later change of an experiment's defaults does not change the
+run) and ``cells`` is checked, so ``cinav sweep DIR/spec.yaml --out DIR2`` repeats the run
+cell for cell, with the same keys, and writes the same ``spec.yaml``.
+
+**A config of fixed values.** ``cinav sweep SPEC --config FILE`` (:func:`load_spec` with
+``config=``) reads a YAML or JSON mapping of the experiment's parameters, e.g. the walk and
+frame count shared by several specs, and merges it *under* the spec: a parameter that the
+spec names in ``grid``, ``fixed`` or ``defaults`` keeps the spec's values, the others
+become ``fixed`` values (and so appear in the resolved spec, which then repeats the run
+without the config file).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import json
@@ -28,12 +43,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from cinav.config import Config, read_mapping
 from cinav.errors import ConfigError
 from cinav.sweep.experiments import EXPERIMENTS, ParamValue, coerce_value, resolve_params
 
 __all__ = ["Cell", "SweepSpec", "cell_key", "load_spec", "parse_spec"]
 
-TOP_LEVEL_KEYS = ("experiment", "quick", "grid", "fixed")
+TOP_LEVEL_KEYS = ("experiment", "quick", "grid", "fixed", "defaults", "cells")
 
 
 def cell_key(experiment: str, params: Mapping[str, ParamValue]) -> str:
@@ -61,26 +77,35 @@ class Cell:
     key: str
 
 
-@dataclass
-class SweepSpec:
-    """A validated spec (see the module docstring).
+@dataclass(frozen=True)
+class SweepSpec(Config):
+    """A validated spec (see the module docstring); frozen, and its own config.
+
+    :meth:`to_dict` gives the spec as a spec file holds it and :meth:`from_dict` validates
+    one (it is :func:`parse_spec`), so ``SweepSpec.from_dict(spec.to_dict()) == spec``.
 
     Attributes
     ----------
     experiment : str
+        A name of :data:`cinav.sweep.experiments.EXPERIMENTS`.
     grid : dict of str to list
-        Coerced values, in the file's order.
+        Parameter → its coerced values, in the file's order; the cells are their product.
     fixed : dict
+        Parameter → the value every cell takes.
+    defaults : dict
+        Parameter → a pinned default (what a resolved spec records); applied as ``fixed``.
     quick : bool
+        The experiment's smaller ``quick`` defaults for the parameters not given.
     source : str
-        Where the spec came from (a file name), for messages.
+        Where the spec came from (a file name), for messages; not compared.
     """
 
     experiment: str
     grid: dict[str, list[ParamValue]]
     fixed: dict[str, ParamValue] = field(default_factory=dict)
     quick: bool = False
-    source: str = "<spec>"
+    source: str = field(default="<spec>", compare=False)
+    defaults: dict[str, ParamValue] = field(default_factory=dict)
 
     def cells(self) -> list[Cell]:
         """The Cartesian product of the grid, in row-major order of the grid's keys."""
@@ -88,23 +113,73 @@ class SweepSpec:
         names = list(self.grid)
         out = []
         for combo in itertools.product(*(self.grid[n] for n in names)):
-            values = {**self.fixed, **dict(zip(names, combo, strict=True))}
+            values = {**self.defaults, **self.fixed, **dict(zip(names, combo, strict=True))}
             params = resolve_params(exp, values, quick=self.quick)
             out.append(Cell(self.experiment, params, cell_key(self.experiment, params)))
         return out
 
     def resolved(self) -> dict[str, Any]:
-        """The spec as written to ``DIR/spec.yaml``: grid, fixed, and every default used."""
+        """The spec as written to ``DIR/spec.yaml``: grid, fixed, and every default used.
+
+        A spec itself: :func:`parse_spec` of it gives an equal spec with the same cells.
+        """
         exp = EXPERIMENTS[self.experiment]
-        defaults = resolve_params(exp, {}, quick=self.quick)
+        used = resolve_params(exp, self.defaults, quick=self.quick)
         return {
             "experiment": self.experiment,
             "quick": self.quick,
             "grid": {k: list(v) for k, v in self.grid.items()},
             "fixed": dict(self.fixed),
-            "defaults": {k: v for k, v in defaults.items() if k not in self.grid | self.fixed},
+            "defaults": {k: v for k, v in used.items() if k not in self.grid | self.fixed},
             "cells": len(self.cells()),
         }
+
+    def to_dict(self) -> dict[str, Any]:
+        """The spec as a spec file holds it (``source`` is not part of it)."""
+        out: dict[str, Any] = {
+            "experiment": self.experiment,
+            "quick": self.quick,
+            "grid": {k: list(v) for k, v in self.grid.items()},
+            "fixed": dict(self.fixed),
+        }
+        if self.defaults:
+            out["defaults"] = dict(self.defaults)
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], *, name: str = "<spec>") -> SweepSpec:
+        """:func:`parse_spec` (``name`` names the spec in messages)."""
+        return parse_spec(data, source=name)
+
+    def with_config(self, values: Mapping[str, object], source: str = "<config>") -> SweepSpec:
+        """The spec with ``values`` (parameter → value) merged under it as fixed values.
+
+        A parameter already in ``grid``, ``fixed`` or ``defaults`` keeps the spec's value.
+
+        Raises
+        ------
+        ConfigError
+            Naming ``source`` and the key: a parameter the experiment does not have, or a
+            value of the wrong type or out of range.
+        """
+        exp = EXPERIMENTS[self.experiment]
+        taken = set(self.grid) | set(self.fixed) | set(self.defaults)
+        extra: dict[str, ParamValue] = {}
+        for key, value in values.items():
+            if not isinstance(key, str) or key not in exp.param_names:
+                raise _fail(
+                    source,
+                    str(key),
+                    f"unknown parameter of {self.experiment} (known: {', '.join(exp.param_names)})",
+                )
+            try:
+                coerced = coerce_value(exp.param(key), value)
+            except ConfigError as exc:
+                raise _fail(source, key, str(exc)) from None
+            if key not in taken:
+                extra[key] = coerced
+        fixed = {**self.fixed, **extra}
+        return dataclasses.replace(self, fixed=fixed)
 
 
 def _fail(source: str, where: str, message: str) -> ConfigError:
@@ -195,17 +270,48 @@ def parse_spec(data: object, source: str = "<spec>") -> SweepSpec:
         if key in grid:
             raise _fail(source, f"fixed.{key}", "also in grid; give it in one place")
         fixed[key] = value_of(f"fixed.{key}", param, value)
-    return SweepSpec(experiment=name, grid=grid, fixed=fixed, quick=quick, source=source)
+
+    defaults_raw = data.get("defaults") or {}
+    if not isinstance(defaults_raw, Mapping):
+        raise _fail(
+            source, "defaults", f"expected a mapping parameter → value, got {defaults_raw!r}"
+        )
+    defaults: dict[str, ParamValue] = {}
+    for key, value in defaults_raw.items():
+        param = param_of("defaults", key)
+        if key in grid or key in fixed:
+            raise _fail(source, f"defaults.{key}", "also in grid or fixed; give it in one place")
+        defaults[key] = value_of(f"defaults.{key}", param, value)
+    spec = SweepSpec(
+        experiment=name, grid=grid, fixed=fixed, quick=quick, source=source, defaults=defaults
+    )
+    if "cells" in data:
+        count = data["cells"]
+        n = len(spec.cells())
+        if isinstance(count, bool) or not isinstance(count, int) or count != n:
+            raise _fail(source, "cells", f"the spec says {count!r} cells but its grid gives {n}")
+    return spec
 
 
-def load_spec(path: str | os.PathLike[str]) -> SweepSpec:
-    """Read and validate a YAML spec file.
+def load_spec(
+    path: str | os.PathLike[str], config: str | os.PathLike[str] | None = None
+) -> SweepSpec:
+    """Read and validate a YAML (or JSON) spec file, with an optional config of fixed values.
+
+    Parameters
+    ----------
+    path : path-like
+        The spec (module docstring); a resolved ``DIR/spec.yaml`` is one too.
+    config : path-like, optional
+        A YAML or JSON mapping of the experiment's parameters, merged under the spec
+        (:meth:`SweepSpec.with_config`); a mapping with the single key ``config`` holding
+        them is accepted too.
 
     Raises
     ------
     ConfigError
-        If the file is missing, is not YAML, or fails :func:`parse_spec` (the message
-        starts with the file's path).
+        If a file is missing, is not YAML/JSON, or fails :func:`parse_spec` or
+        :meth:`SweepSpec.with_config` (the message starts with the file's path).
     """
     try:
         import yaml
@@ -226,4 +332,10 @@ def load_spec(path: str | os.PathLike[str]) -> SweepSpec:
         raise ConfigError(
             f"{p}: {where}: not valid YAML ({getattr(exc, 'problem', exc)})"
         ) from None
-    return parse_spec(data, source=str(p))
+    spec = parse_spec(data, source=str(p))
+    if config is None:
+        return spec
+    values = read_mapping(config)
+    if set(values) == {"config"} and isinstance(values["config"], Mapping):
+        values = dict(values["config"])
+    return spec.with_config(values, source=str(config))
