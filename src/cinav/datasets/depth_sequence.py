@@ -4,7 +4,9 @@ The egomotion code (:mod:`cinav.egomotion.pipeline`) takes arrays; this module t
 depth format cinav reads into a :class:`DepthSequence`: lazy (n, 3) clouds in millimetres (the
 thesis's unit), the reference trajectory and the odometry where the data have them, and
 whether the motion is the planar motion of a robot (clouds in the robot frame, z up) or a free
-6-DoF motion (clouds in the camera frame: x right, y down, z forward).
+6-DoF motion (clouds in the camera frame: x right, y down, z forward). Pose conversions come
+from :mod:`cinav.geometry` (``planar_to_matrices`` is its ``planar_mm_deg_to_matrices``,
+re-exported here for one release).
 
 * ToF walks (appendix E): the thesis's filters (eq. 3.1 reliability with a fixed or adaptive
   threshold, floor removal) and the camera-to-robot mount; planar; odometry from
@@ -27,19 +29,12 @@ from pathlib import Path
 import numpy as np
 
 from cinav.errors import ConfigError, DatasetError
+from cinav.geometry import planar_mm_deg_to_matrices as planar_to_matrices
+from cinav.geometry import tq_to_se3
 
 __all__ = ["GRIDS", "DepthSequence", "as_depth_sequence", "planar_to_matrices"]
 
 GRIDS = ("native", "sr3000")
-
-
-def planar_to_matrices(poses_mm_deg: np.ndarray) -> np.ndarray:
-    """Planar poses (n, 3) x mm, y mm, θ deg → (n, 4, 4) matrices with translation in metres."""
-    from cinav.egomotion.metrics import planar_to_matrix4
-
-    M = planar_to_matrix4(np.asarray(poses_mm_deg, dtype=np.float64).reshape(-1, 3), degrees=True)
-    M[:, :2, 3] /= 1000.0
-    return M
 
 
 class _LazyClouds:
@@ -113,15 +108,8 @@ def _check(grid: str, stride: int) -> None:
 
 
 def _quat_to_matrix(tq: np.ndarray) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
-
-    M = np.tile(np.eye(4), (len(tq), 1, 1))
-    ok = np.isfinite(tq).all(axis=1)
-    if ok.any():
-        M[ok, :3, :3] = Rotation.from_quat(tq[ok, 3:7]).as_matrix()
-        M[ok, :3, 3] = tq[ok, :3]
-    M[~ok] = np.nan
-    return M
+    """TUM ground-truth rows ``tx ty tz qx qy qz qw`` (n, 7) → poses (n, 4, 4), NaN rows kept."""
+    return tq_to_se3(tq[:, :3], tq[:, 3:7])
 
 
 def as_depth_sequence(

@@ -11,9 +11,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from cinav.datasets.depth_sequence import planar_to_matrices
 from cinav.egomotion.metrics import trajectory_errors
 from cinav.egomotion.pipeline import EgomotionConfig, default_config, run_egomotion
+from cinav.geometry import planar_mm_deg_to_matrices as planar_to_matrices
 
 __all__ = ["METHOD_ROWS", "evaluate_planar_walk"]
 

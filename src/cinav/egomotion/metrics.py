@@ -23,6 +23,10 @@ estimated and nominal positions at frame ``i``:
 Units are those of the input positions; the dictionary keys say ``_m`` because TUM trajectories
 are in metres — pass millimetres and the numbers are millimetres.
 
+The pose conversions (:func:`planar_to_matrix`, :func:`planar_to_matrix4`,
+:func:`matrix_to_planar`, :func:`compose_relative`) live in :mod:`cinav.geometry`; they are
+re-exported here for one release.
+
 Pose conventions: planar poses are ``(x, y, θ)`` with θ in radians (``degrees=True`` where the
 thesis's degrees are wanted), counter-clockwise about +z; homogeneous poses are (3, 3) for the
 plane and (4, 4) in 3-D, mapping body coordinates to world coordinates.
@@ -34,6 +38,11 @@ import numpy as np
 
 from cinav._checks import as_real_array
 from cinav.errors import InputError
+from cinav.geometry import compose_relative as compose_relative
+from cinav.geometry import matrix_to_planar as matrix_to_planar
+from cinav.geometry import planar_to_matrix as planar_to_matrix
+from cinav.geometry import planar_to_matrix4 as planar_to_matrix4
+from cinav.geometry import rotation_angle
 
 __all__ = [
     "absolute_trajectory_error",
@@ -46,110 +55,6 @@ __all__ = [
     "relative_pose_error",
     "trajectory_errors",
 ]
-
-
-def planar_to_matrix(poses, *, degrees: bool = False) -> np.ndarray:
-    """Planar poses ``(x, y, θ)`` (3,) or (n, 3) → homogeneous matrices (3, 3) or (n, 3, 3).
-
-    Examples
-    --------
-    >>> np.round(planar_to_matrix([1.0, 2.0, 90.0], degrees=True), 6).tolist()
-    [[0.0, -1.0, 1.0], [1.0, 0.0, 2.0], [0.0, 0.0, 1.0]]
-    """
-    p = as_real_array("poses", poses, (1, 2)).astype(np.float64)
-    if p.shape[-1] != 3:
-        raise InputError(f"poses: expected shape (3,) or (n, 3) of (x, y, θ), got {p.shape}")
-    th = np.deg2rad(p[..., 2]) if degrees else p[..., 2]
-    c, s = np.cos(th), np.sin(th)
-    m = np.zeros((*p.shape[:-1], 3, 3))
-    m[..., 0, 0], m[..., 0, 1], m[..., 0, 2] = c, -s, p[..., 0]
-    m[..., 1, 0], m[..., 1, 1], m[..., 1, 2] = s, c, p[..., 1]
-    m[..., 2, 2] = 1.0
-    return m
-
-
-def planar_to_matrix4(poses, *, degrees: bool = False) -> np.ndarray:
-    """Planar poses (3,) or (n, 3) → 4×4 homogeneous matrices: rotation about +z, z = 0."""
-    m3 = planar_to_matrix(poses, degrees=degrees)
-    m4 = np.zeros((*m3.shape[:-2], 4, 4))
-    m4[..., :2, :2] = m3[..., :2, :2]
-    m4[..., :2, 3] = m3[..., :2, 2]
-    m4[..., 2, 2] = m4[..., 3, 3] = 1.0
-    return m4
-
-
-def matrix_to_planar(matrices, *, degrees: bool = False) -> np.ndarray:
-    """Homogeneous (3, 3) / (4, 4) matrices, single or stacked → planar poses ``(x, y, θ)``.
-
-    For 4×4 matrices the yaw about +z is kept; z, roll and pitch are dropped. θ lies in (-π, π].
-
-    Examples
-    --------
-    >>> matrix_to_planar(planar_to_matrix([1.0, 2.0, 30.0], degrees=True), degrees=True).round(6)
-    array([ 1.,  2., 30.])
-    """
-    m = as_real_array("matrices", matrices, (2, 3)).astype(np.float64)
-    if m.shape[-2:] not in ((3, 3), (4, 4)):
-        raise InputError(f"matrices: expected (..., 3, 3) or (..., 4, 4), got {m.shape}")
-    k = m.shape[-1] - 1
-    th = np.arctan2(m[..., 1, 0], m[..., 0, 0])
-    if degrees:
-        th = np.rad2deg(th)
-    return np.stack([m[..., 0, k], m[..., 1, k], th], axis=-1)
-
-
-def compose_relative(relative, initial=None, *, degrees: bool = False, body: bool = False):
-    """Chain relative transforms into a trajectory: ``P_t = T_t ⋯ T_1 · P_0``.
-
-    Parameters
-    ----------
-    relative : (n, 3) planar ``(Δx, Δy, Δθ)`` or (n, 3, 3) / (n, 4, 4) homogeneous matrices
-        ``T_1 … T_n``.
-    initial : pose ``P_0`` in the same form (a single (3,) or matrix); identity by default.
-    degrees : Δθ (and ``initial``'s θ) in degrees.
-    body : compose on the right instead, ``P_t = P_0 · T_1 ⋯ T_t`` — increments expressed in the
-        moving frame, as a registration of frame ``t`` onto frame ``t − 1`` gives them.
-
-    Returns
-    -------
-    (n + 1, 3) planar poses when ``relative`` is planar, else (n + 1, k, k) matrices; row 0 is
-    ``P_0``.
-
-    Examples
-    --------
-    >>> compose_relative([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]]).tolist()
-    [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]]
-    """
-    r = as_real_array("relative", relative, (2, 3), allow_empty=True).astype(np.float64)
-    planar = r.ndim == 2
-    if planar:
-        if r.shape[1] != 3:
-            raise InputError(f"relative: expected (n, 3) planar steps, got shape {r.shape}")
-        mats = planar_to_matrix(r, degrees=degrees) if len(r) else np.zeros((0, 3, 3))
-    else:
-        if r.shape[1:] not in ((3, 3), (4, 4)):
-            raise InputError(f"relative: expected (n, 3, 3) or (n, 4, 4), got {r.shape}")
-        mats = r
-    k = mats.shape[-1]
-    if initial is None:
-        p0 = np.eye(k)
-    elif planar:
-        p0 = planar_to_matrix(initial, degrees=degrees)
-    else:
-        p0 = as_real_array("initial", initial, 2).astype(np.float64)
-        if p0.shape != (k, k):
-            raise InputError(f"initial: expected shape ({k}, {k}), got {p0.shape}")
-    out = np.empty((len(mats) + 1, k, k))
-    out[0] = p0
-    for i, t in enumerate(mats):
-        out[i + 1] = out[i] @ t if body else t @ out[i]
-    if planar:
-        res = matrix_to_planar(out, degrees=degrees)
-        # keep θ accumulated like the thesis's odometry instead of wrapping at ±180°
-        unit = 360.0 if degrees else 2 * np.pi
-        res[:, 2] = np.unwrap(res[:, 2], period=unit)
-        return res
-    return out
 
 
 def _as_poses(name: str, value) -> np.ndarray:
@@ -286,8 +191,7 @@ def relative_pose_error(estimated, reference, *, delta: int = 1) -> tuple[float,
     d_ref = inv(ref[:-delta]) @ ref[delta:]
     err = inv(d_ref) @ d_est
     trans = np.linalg.norm(err[:, :3, 3], axis=1)
-    cos = np.clip((np.trace(err[:, :3, :3], axis1=1, axis2=2) - 1) / 2, -1.0, 1.0)
-    rot = np.rad2deg(np.arccos(cos))
+    rot = np.rad2deg(rotation_angle(err))
     return float(np.sqrt(np.mean(trans**2))), float(np.sqrt(np.mean(rot**2)))
 
 

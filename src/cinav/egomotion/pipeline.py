@@ -32,19 +32,33 @@ over the largest eigenvalue of the translational block of the point-to-plane inf
 matrix; 0 when a single flat wall leaves a direction unconstrained) below
 ``min_observability`` is flagged; its step is the prior (the null motion for ``prior="none"``).
 The run never returns NaN and goes on.
+
+The per-frame step is :meth:`cinav.egomotion.odometry.Egomotion.register_frame`;
+:func:`run_egomotion` is a loop over it (plus the offline smoothing of ``manhattan_smooth``),
+and :func:`cinav.egomotion.run.run_dataset` the driver over a dataset folder that writes the
+result files. :class:`EgomotionConfig`, :func:`default_config` and :func:`register_step` live in
+:mod:`cinav.egomotion.config` and :mod:`cinav.egomotion.odometry` and are re-exported here.
 """
 
 from __future__ import annotations
 
-import itertools
 import time
 from collections.abc import Iterable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from cinav.egomotion.metrics import matrix_to_planar, planar_to_matrix4
-from cinav.errors import ConfigError, InputError
+from cinav.egomotion.config import CINAV_METHODS as CINAV_METHODS
+from cinav.egomotion.config import HANDHELD_DEFAULTS as HANDHELD_DEFAULTS
+from cinav.egomotion.config import METHODS as METHODS
+from cinav.egomotion.config import PRIORS as PRIORS
+from cinav.egomotion.config import THESIS_METHODS as THESIS_METHODS
+from cinav.egomotion.config import EgomotionConfig as EgomotionConfig
+from cinav.egomotion.config import default_config as default_config
+from cinav.egomotion.odometry import Egomotion as Egomotion
+from cinav.egomotion.odometry import StepResult as StepResult
+from cinav.egomotion.odometry import register_step as register_step
+from cinav.geometry import matrices_m_to_mm, matrices_mm_to_m, planar_path
 from cinav.tof.mount import Mount
 
 __all__ = [
@@ -53,131 +67,14 @@ __all__ = [
     "METHODS",
     "PRIORS",
     "THESIS_METHODS",
+    "Egomotion",
     "EgomotionConfig",
     "EgomotionResult",
+    "StepResult",
     "default_config",
     "register_step",
     "run_egomotion",
 ]
-
-_MANHATTAN_K = 50  # neighbours of a normal for the wall heading (σ 0.4° vs 0.6° with 20)
-
-THESIS_METHODS = ("es", "es-mean", "besl", "zinsser", "jost", "chow")
-CINAV_METHODS = ("p2pl", "es-p2pl")
-METHODS = THESIS_METHODS + CINAV_METHODS
-PRIORS = ("auto", "none", "constant-velocity", "odometry")
-_DOFS = ("auto", "planar", "6dof")
-
-
-@dataclass(frozen=True)
-class EgomotionConfig:
-    """Parameters of :func:`run_egomotion`; defaults are the thesis's where it gives them.
-
-    Distances in mm (the thesis's unit). ``method``: registration (``METHODS``);
-    ``codebook``: Neural Gas codevectors (100–400 in the thesis); ``ng_mode``: ``"batch"``
-    (fast) or ``"online"`` (B.2's rule); ``ng_warm_start``: each frame's Neural Gas starts
-    from the previous frame's codebook and anneals λ from 1 % of the codebook size (at least 1)
-    to 0.01 over 3 epochs (the thesis does not say how it initialises; a warm start is 5×
-    faster for the same quantisation error, ``benchmarks/es_speed.py``; with λ from 1 for any
-    size, a 400-codevector codebook kept the previous frame's shape and the ES read 116 mm
-    steps as 35 mm: first 40 frames of room 125 CW, mean step error 113 mm, 62 mm now, 73 mm
-    with cold starts); ``es_backend``: the ES's nearest-neighbour search
-    (``"auto"``, ``"numba"``, ``"numpy"`` kd-tree, ``"bruteforce"``: table 3.2's "without
-    kd-tree"); ``es_max_generations``: with the thesis's fixed mutation σ the stopping rule
-    of eqs. 3.5–3.6 rarely ends a run, so this limit does; the best fitness and the step
-    errors are the same at 100, 150, 200 and 300 generations on the simulated room-125 walk
-    (60 registrations, measured), so 100; ``dof``: ``"planar"`` (Δx, Δy, Δθ), ``"6dof"``, or
-    ``"auto"`` (planar for robot-frame data); ``prior``: see the module docstring;
-    ``voxel_mm``/``normals_k``: keyframe voxels and normals; ``manhattan``: fuse each frame's
-    heading with the walls' orientation modulo 90° (:mod:`cinav.egomotion.manhattan`; planar
-    motion in rectangular rooms only, not the thesis's), ``manhattan_sigma_deg`` the σ of one
-    such measurement, ``manhattan_smooth`` smooths those headings backwards once the run is
-    over (offline: :meth:`cinav.egomotion.manhattan.ManhattanHeading.smoothed`);
-    ``source_voxel_mm``, ``source_points``: the registered frame's voxels
-    and their random subsample;
-    ``icp_iterations``, ``max_distance_mm``, ``min_distance_mm``, ``kernel_mm``: the
-    refinement; ``fuse_odometry``: with ``prior="odometry"``, the refinement is a MAP
-    estimate with the odometry step as a Gaussian prior of σ = ``odometry_sigma_mm`` + 1 % of
-    the step and ``odometry_sigma_deg`` + ``odometry_turn_fraction`` of the turn (the simulated
-    Pioneer's odometry errs mostly at turns, :class:`cinav.simulate.tof_walk.ToFOdometryModel`);
-    ``seed``: seeds the codebooks, the ES and the subsampling.
-    """
-
-    method: str = "es"
-    codebook: int = 100
-    ng_mode: str = "batch"
-    ng_epochs: int = 10
-    ng_warm_start: bool = True
-    es_backend: str = "auto"
-    es_max_generations: int = 100
-    dof: str = "auto"
-    prior: str = "auto"
-    min_points: int = 50
-    voxel_mm: float = 40.0
-    normals_k: int = 20
-    source_voxel_mm: float = 40.0
-    source_points: int = 1500
-    keyframe_mm: float = 100.0
-    keyframe_deg: float = 10.0
-    manhattan: bool = False
-    manhattan_sigma_deg: float = 0.5
-    manhattan_smooth: bool = False
-    icp_iterations: int = 15
-    icp_tolerance_mm: float = 0.01
-    max_distance_mm: float = 150.0
-    min_distance_mm: float = 25.0
-    kernel_mm: float = 10.0
-    min_inlier_fraction: float = 0.25
-    min_observability: float = 1e-3
-    fuse_odometry: bool = True
-    odometry_sigma_mm: float = 1.0
-    odometry_sigma_deg: float = 0.1
-    odometry_turn_fraction: float = 0.02
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        if self.method not in METHODS:
-            raise ConfigError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
-        if self.codebook < 2:
-            raise ConfigError(f"codebook must be ≥ 2 codevectors, got {self.codebook}")
-        if self.prior not in PRIORS:
-            raise ConfigError(f"prior must be one of {', '.join(PRIORS)}, got {self.prior!r}")
-        if self.dof not in _DOFS:
-            raise ConfigError(f"dof must be one of {', '.join(_DOFS)}, got {self.dof!r}")
-        for name in (
-            "voxel_mm",
-            "source_voxel_mm",
-            "max_distance_mm",
-            "min_distance_mm",
-            "kernel_mm",
-            "keyframe_mm",
-            "keyframe_deg",
-        ):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f"{name} must be positive, got {getattr(self, name)}")
-        if self.source_points < 10 or self.icp_iterations < 1 or self.normals_k < 3:
-            raise ConfigError("source_points ≥ 10, icp_iterations ≥ 1 and normals_k ≥ 3 expected")
-
-
-HANDHELD_DEFAULTS: dict[str, float | int] = {
-    "voxel_mm": 35.0,
-    "source_voxel_mm": 50.0,
-    "source_points": 1000,
-    "normals_k": 12,
-    "max_distance_mm": 100.0,
-    "min_distance_mm": 20.0,
-    "icp_iterations": 10,
-    "icp_tolerance_mm": 0.3,
-}
-"""Refinement settings for hand-held depth cameras (Kinect-like noise, free 6-DoF motion):
-chosen on the 7-Scenes SR-3000-grid benchmark (``benchmarks/egomotion.py``); the dataclass
-defaults are for the SR-3000 on a robot (σ 20–60 mm at 3–7 m, table C.1)."""
-
-
-def default_config(planar: bool, **overrides) -> EgomotionConfig:
-    """The configuration for robot (``planar``) or hand-held data, with ``overrides``."""
-    base = {} if planar else dict(HANDHELD_DEFAULTS)
-    return EgomotionConfig(**(base | overrides))
 
 
 @dataclass
@@ -244,122 +141,8 @@ class EgomotionResult:
             "frames_per_second": self.frames_per_second,
             "prior": self.prior,
             "dof": self.dof,
-            "config": asdict(self.config),
+            "config": self.config.to_dict(),
         }
-
-
-def _to_planar(M: np.ndarray) -> np.ndarray:
-    """Project a 4×4 motion onto the floor plane (keep yaw and x, y)."""
-    return planar_to_matrix4(matrix_to_planar(M))
-
-
-def _with_headings(
-    W: list[np.ndarray], steps: list[np.ndarray], headings: np.ndarray
-) -> tuple[list[np.ndarray], list[np.ndarray]]:
-    """Planar poses re-chained with new headings for frames 1…n (frame 0 stays the origin).
-
-    Each step keeps its translation in the frame it started from; the poses are composed
-    again from the origin with the new headings.
-    """
-    out = [W[0]]
-    for k, step in enumerate(steps):
-        prev = out[-1]
-        pose = np.eye(4)
-        pose[:3, 3] = prev[:3, 3] + prev[:3, :3] @ step[:3, 3]
-        c, s = np.cos(headings[k]), np.sin(headings[k])
-        pose[:2, :2] = [[c, -s], [s, c]]
-        out.append(pose)
-    new_steps = [np.linalg.inv(a) @ b for a, b in itertools.pairwise(out)]
-    return out, new_steps
-
-
-def _angle(M: np.ndarray) -> float:
-    return float(np.arccos(np.clip((np.trace(M[:3, :3]) - 1) / 2, -1.0, 1.0)))
-
-
-def register_step(
-    source: np.ndarray,
-    target: np.ndarray,
-    method: str,
-    rng: np.random.Generator,
-    *,
-    planar: bool = True,
-    initial: np.ndarray | None = None,
-    es_backend: str = "auto",
-    es_max_generations: int = 300,
-) -> np.ndarray:
-    """The 4×4 transform (point units) taking ``source`` points onto ``target`` points.
-
-    ``method`` is one of :data:`THESIS_METHODS`; ``initial`` (4×4) seeds the ES population
-    (the null motion when None) and the ICPs' first guess.
-    """
-    init = np.eye(4) if initial is None else np.asarray(initial, dtype=np.float64)
-    if method in ("es", "es-mean"):
-        from cinav.egomotion.evolution_strategy import es_register
-
-        es = {
-            "rng": rng,
-            "fitness": "median" if method == "es" else "mean",
-            "backend": es_backend,
-            "max_generations": es_max_generations,
-        }
-        if planar:
-            h0 = (init[0, 3], init[1, 3], float(np.arctan2(init[1, 0], init[0, 0])))
-            res = es_register(source, target, initial=h0, **es)
-            return planar_to_matrix4(res.transform[:3])
-        from scipy.spatial.transform import Rotation
-
-        from cinav.egomotion.evolution_strategy import transform_matrix
-
-        h0 = np.concatenate([init[:3, 3], Rotation.from_matrix(init[:3, :3]).as_euler("xyz")])
-        res = es_register(source, target, initial=h0, dof=6, **es)
-        return transform_matrix(res.transform)
-    from cinav.egomotion import genetic, icp
-
-    d = source.shape[1]
-    if method == "chow":
-        res = genetic.chow_dynamic_ga(
-            source, target, planar=planar, random_state=int(rng.integers(2**31))
-        )
-    else:
-        fn = {"besl": icp.besl_mckay_icp, "zinsser": icp.zinsser_icp, "jost": icp.jost_icp}
-        ini = init[np.ix_([0, 1, 3], [0, 1, 3])] if d == 2 else init
-        res = fn[method](source, target, planar=planar, initial=ini)
-    T = np.asarray(res.transform)
-    if T.shape == (3, 3):
-        return planar_to_matrix4(matrix_to_planar(T))
-    return T
-
-
-def _odometry_information(M: np.ndarray, cfg: EgomotionConfig, planar: bool) -> np.ndarray:
-    """Λ = Σ⁻¹ of the odometry step's error: (Δx, Δy, Δθ) or (rotation vector, t)."""
-    st = cfg.odometry_sigma_mm + 0.01 * float(np.linalg.norm(M[:3, 3]))
-    sr = np.radians(cfg.odometry_sigma_deg) + cfg.odometry_turn_fraction * _angle(M)
-    if planar:
-        return np.diag([1 / st**2, 1 / st**2, 1 / sr**2])
-    return np.diag([1 / sr**2] * 3 + [1 / st**2] * 3)
-
-
-@dataclass
-class _Keyframe:
-    pose: np.ndarray  # (4, 4) mm
-    points: np.ndarray
-    normals: np.ndarray
-    tree: object
-
-
-def _as_cloud(frame, mount: Mount | None, index: int) -> np.ndarray:
-    if isinstance(frame, tuple | list) and len(frame) == 5:
-        from cinav.tof.reliability import filter_points
-
-        return filter_points(*frame, mount=mount)[1]
-    cloud = np.asarray(frame, dtype=np.float64)
-    if cloud.ndim != 2 or cloud.shape[1] != 3:
-        raise InputError(
-            f"frame {index}: expected an (n, 3) cloud in mm or the five (144, 176) ToF arrays, "
-            f"got shape {cloud.shape}"
-        )
-    return cloud
 
 
 def run_egomotion(
@@ -390,235 +173,34 @@ def run_egomotion(
     progress : callable, optional
         Called with the frame index after each frame.
     """
-    from scipy.spatial import cKDTree
-
-    from cinav.egomotion.neural_gas import NeuralGas
-    from cinav.egomotion.point_to_plane import (
-        PointToPlaneConfig,
-        estimate_normals,
-        point_to_plane_icp,
-        voxel_downsample,
-    )
-
     cfg = config or EgomotionConfig()
     if odometry is None:
         odometry = getattr(frames, "odometry", None)
     if planar is None:
         planar = bool(getattr(frames, "planar", True))
-    if cfg.dof != "auto":
-        planar = cfg.dof == "planar"
     if isinstance(frames, Sequence) or hasattr(frames, "clouds"):
         frames = getattr(frames, "clouds", frames)
-    prior = cfg.prior
-    if prior == "auto":
-        if cfg.method in THESIS_METHODS:
-            prior = "none"
-        else:
-            prior = "odometry" if odometry is not None else "constant-velocity"
-    if prior == "odometry" and odometry is None:
-        raise ConfigError("prior='odometry' needs odometry poses; these data have none")
-    odo = None if odometry is None else np.asarray(odometry, dtype=np.float64).copy()
-    if odo is not None:
-        odo[:, :3, 3] *= 1000.0  # metres → mm, the clouds' unit
-    refine = cfg.method in CINAV_METHODS
-    p2pl_cfg = PointToPlaneConfig(
-        max_distance=cfg.max_distance_mm,
-        min_distance=cfg.min_distance_mm,
-        schedule_iterations=max(cfg.icp_iterations // 2, 1),
-        max_iterations=cfg.icp_iterations,
-        kernel_scale=cfg.kernel_mm,
-        tolerance=cfg.icp_tolerance_mm,
-        correlation=1.0,
-    )
-    rng = np.random.default_rng(cfg.seed)
+    ego = Egomotion(cfg, planar=planar, mount=mount, has_odometry=odometry is not None)
+    odo = None if odometry is None else matrices_m_to_mm(odometry)  # the clouds' unit
     t0 = time.perf_counter()
-    W = [np.eye(4)]
-    steps: list[np.ndarray] = []
-    degenerate: list[bool] = []
-    observ: list[float] = [1.0]
-    counts: list[int] = []
-    previous_code: np.ndarray | None = None
-    key: _Keyframe | None = None
-    last_step = np.eye(4)
-
-    def prior_step(i: int) -> np.ndarray:
-        if prior == "odometry":
-            M = np.linalg.inv(odo[i - 1]) @ odo[i]
-        elif prior == "constant-velocity":
-            M = last_step
-        else:
-            M = np.eye(4)
-        return _to_planar(M) if planar else M
-
-    def make_keyframe(
-        cloud: np.ndarray, pose: np.ndarray, v: np.ndarray | None = None
-    ) -> _Keyframe | None:
-        if v is None:
-            v = voxel_downsample(cloud, cfg.voxel_mm)
-        if len(v) < max(cfg.normals_k, 10):
-            return None
-        tree = cKDTree(v)
-        n, _ = estimate_normals(v, cfg.normals_k, tree=tree)
-        return _Keyframe(pose, v, n, tree)
-
-    manhattan = None
-    if cfg.manhattan:
-        if not planar:
-            raise ConfigError("manhattan: the wall heading needs planar motion (dof 'planar')")
-        from cinav.egomotion.manhattan import ManhattanHeading
-
-        manhattan = ManhattanHeading(measurement_sigma_deg=cfg.manhattan_sigma_deg)
     for i, frame in enumerate(frames):
-        cloud = _as_cloud(frame, mount, i)
-        voxels = None  # the frame's voxels, once computed (wall heading, new keyframe)
-        counts.append(len(cloud))
-        ok = len(cloud) >= max(cfg.min_points, cfg.codebook if not refine else 0)
-        code = None
-        if (
-            ok
-            and len(cloud) >= cfg.codebook
-            and (cfg.method in THESIS_METHODS or cfg.method == "es-p2pl")
-        ):
-            pts = cloud[:, :2] if planar else cloud
-            if cfg.ng_warm_start and previous_code is not None:
-                ng = NeuralGas(
-                    cfg.codebook,
-                    mode=cfg.ng_mode,
-                    n_epochs=3,
-                    lam=(max(1.0, cfg.codebook / 100.0), 0.01),
-                    init=previous_code,
-                    random_state=cfg.seed + i,
-                )
-            else:
-                ng = NeuralGas(
-                    cfg.codebook,
-                    mode=cfg.ng_mode,
-                    n_epochs=cfg.ng_epochs,
-                    random_state=cfg.seed + i,
-                )
-            code = ng.fit(pts).codebook_
-        if i == 0:
-            degenerate.append(not ok)
-            previous_code = code
-            if refine and ok:
-                key = make_keyframe(cloud, np.eye(4))
-            if progress:
-                progress(i)
-            continue
-        M_prior = prior_step(i)
-        bad = not ok
-        flagged = False
-        obs = float("nan")
-        M = M_prior
-        if ok and code is not None and previous_code is not None:
-            # thesis registration: previous codebook onto the current one, T_t, M = T_t⁻¹
-            T = register_step(
-                previous_code,
-                code,
-                "es" if cfg.method == "es-p2pl" else cfg.method,
-                rng,
-                planar=planar,
-                initial=np.linalg.inv(M_prior),
-                es_backend=cfg.es_backend,
-                es_max_generations=cfg.es_max_generations,
-            )
-            M = np.linalg.inv(T)
-        elif cfg.method in THESIS_METHODS or cfg.method == "es-p2pl":
-            bad = True
-        if refine and ok:
-            pred = W[-1] @ (M if not bad else M_prior)
-            if key is None:
-                key = make_keyframe(cloud, pred)
-                bad = True
-                M = M_prior
-            else:
-                src = voxel_downsample(cloud, cfg.source_voxel_mm)
-                if len(src) > cfg.source_points:
-                    src = src[rng.choice(len(src), cfg.source_points, replace=False)]
-                key_inv = np.linalg.inv(key.pose)
-                init = key_inv @ pred
-                prior_kw = {}
-                if prior == "odometry" and cfg.fuse_odometry:
-                    expected = key_inv @ W[-1] @ M_prior
-                    prior_kw = {
-                        "prior": expected,
-                        "prior_information": _odometry_information(M_prior, cfg, planar),
-                    }
-                res = point_to_plane_icp(
-                    src,
-                    key.points,
-                    key.normals,
-                    initial=init,
-                    planar=planar,
-                    config=p2pl_cfg,
-                    tree=key.tree,
-                    **prior_kw,
-                )
-                obs = res.observability
-                # A degenerate registration is flagged; without a fused prior its step falls
-                # back to the prior, with one the MAP step is defined in every direction.
-                unobservable = not np.isfinite(obs) or obs < cfg.min_observability
-                flagged = (
-                    len(src) < cfg.min_points
-                    or res.inlier_fraction < cfg.min_inlier_fraction
-                    or unobservable
-                )
-                bad = flagged and not (prior_kw and len(src) >= cfg.min_points)
-                pose = key.pose @ res.transform
-                M = M_prior if bad else np.linalg.inv(W[-1]) @ pose
-        if bad:
-            M = M_prior
-        bad = bad or flagged
-        if planar:
-            M = _to_planar(M)
-        if manhattan is not None:
-            pose = W[-1] @ M
-            heading = float(np.arctan2(pose[1, 0], pose[0, 0]))
-            voxels = voxel_downsample(cloud, cfg.voxel_mm) if ok else cloud[:0]
-            normals = np.zeros((0, 3))
-            if len(voxels) >= max(_MANHATTAN_K, 10):
-                normals, _ = estimate_normals(voxels, _MANHATTAN_K)
-            # heading noise of this step: a registration errs more on a turn, and a
-            # degenerate frame took the prior's step (the odometry errs by % of a turn)
-            turn = np.degrees(abs(_angle(M)))
-            sigma = 0.15 + (0.1 if bad else 0.05) * turn
-            fused = manhattan.update(heading, normals, step_sigma_deg=sigma)
-            if fused != heading:
-                c, s_ = np.cos(fused), np.sin(fused)
-                pose[:2, :2] = [[c, -s_], [s_, c]]
-                M = np.linalg.inv(W[-1]) @ pose
-        W.append(W[-1] @ M)
-        steps.append(M)
-        degenerate.append(bad)
-        observ.append(obs)
-        last_step = M
-        if refine and ok and key is not None:
-            rel = np.linalg.inv(key.pose) @ W[-1]
-            if np.linalg.norm(rel[:3, 3]) > cfg.keyframe_mm or _angle(rel) > np.radians(
-                cfg.keyframe_deg
-            ):
-                key = make_keyframe(cloud, W[-1], voxels) or key
-        previous_code = code if code is not None else previous_code
+        step = None
+        if ego.prior == "odometry" and i > 0:
+            step = np.linalg.inv(odo[i - 1]) @ odo[i]
+        ego.register_frame(frame, step)
         if progress:
             progress(i)
-    if manhattan is not None and cfg.manhattan_smooth and len(W) > 1:
-        W, steps = _with_headings(W, steps, manhattan.smoothed())
+    W, steps = ego.trajectory_mm()
     mats = np.asarray(W)
-    theta = np.unwrap(np.arctan2(mats[:, 1, 0], mats[:, 0, 0]))  # θ accumulated, as odometry
-    poses = np.column_stack([mats[:, 0, 3], mats[:, 1, 3], np.degrees(theta)])
-    mats_m = mats.copy()
-    mats_m[:, :3, 3] /= 1000.0
-    st = np.asarray(steps).reshape(-1, 4, 4).copy()
-    st[:, :3, 3] /= 1000.0
     return EgomotionResult(
-        matrices=mats_m,
-        poses=poses,
-        steps=st,
-        degenerate=np.asarray(degenerate, dtype=bool),
-        observability=np.asarray(observ, dtype=float),
-        n_points=np.asarray(counts),
+        matrices=matrices_mm_to_m(mats),
+        poses=planar_path(mats, degrees=True),  # θ accumulated, as odometry
+        steps=matrices_mm_to_m(np.asarray(steps).reshape(-1, 4, 4)),
+        degenerate=np.asarray(ego.degenerate, dtype=bool),
+        observability=np.asarray(ego.observability, dtype=float),
+        n_points=np.asarray(ego.n_points),
         seconds=time.perf_counter() - t0,
         config=cfg,
-        prior=prior,
-        dof="planar" if planar else "6dof",
+        prior=ego.prior,
+        dof=ego.dof,
     )

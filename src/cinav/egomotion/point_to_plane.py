@@ -26,6 +26,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from cinav._checks import as_real_array
+from cinav.config import Config
 from cinav.egomotion.icp import RegistrationResult
 from cinav.errors import ConfigError, InputError
 
@@ -105,13 +106,32 @@ def grid_normals(vertices: np.ndarray, valid: np.ndarray, *, max_jump: float = 0
 
 
 @dataclass(frozen=True)
-class PointToPlaneConfig:
+class PointToPlaneConfig(Config):
     """Parameters of :func:`point_to_plane_icp` (distances in the clouds' unit).
 
-    ``max_distance`` → ``min_distance``: correspondence gate, shrinking geometrically over the
-    first ``schedule_iterations``; ``kernel``/``kernel_scale``: robust kernel on the
-    point-to-plane residual; ``tolerance``: stop when an update moves less than this (and
-    rotates less than ``tolerance`` / 1000 rad).
+    Attributes
+    ----------
+    max_distance : float
+        Correspondence gate of the first iteration, shrinking geometrically …
+    min_distance : float
+        … to this one over the first ``schedule_iterations``.
+    schedule_iterations : int
+        Iterations over which the gate shrinks.
+    max_iterations : int
+        Iteration limit.
+    kernel : str
+        Robust kernel on the point-to-plane residual: one of ``"geman-mcclure"``,
+        ``"huber"``, ``"none"``.
+    kernel_scale : float
+        The kernel's scale.
+    adaptive_scale : bool
+        Raise the kernel's scale to 1.4826 × the median absolute residual when that is larger.
+    correlation : float
+        With a prior (a MAP step): the residuals' information is divided by this, as
+        neighbouring residuals are not independent.
+    tolerance : float
+        Stop when an update moves less than this (and rotates less than ``tolerance`` / 1000
+        rad).
     """
 
     max_distance: float = 200.0

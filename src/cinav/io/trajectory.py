@@ -4,7 +4,9 @@ The TUM RGB-D benchmark's trajectory format, as read and written by evo: one pos
 timestamp in seconds, translation in metres, unit quaternion in ``x y z w`` order; lines starting
 with ``#`` are comments. The thesis's walks (appendices D, E) store planar poses
 ``x mm, y mm, θ degrees``; :func:`planar_to_tum` and :func:`tum_to_planar` convert between the two
-(θ as a rotation about +z, counter-clockwise positive).
+(θ as a rotation about +z, counter-clockwise positive), and :func:`matrices_to_tum` and
+:func:`tum_to_matrices` between TUM and (n, 4, 4) poses. The maths is :mod:`cinav.geometry`'s;
+``rotation_to_quaternion`` and ``quaternion_to_rotation`` are re-exported from it for one release.
 """
 
 from __future__ import annotations
@@ -16,15 +18,27 @@ from pathlib import Path
 import numpy as np
 
 from cinav.errors import DatasetError, InputError
+from cinav.geometry import (
+    m_to_mm,
+    mm_to_m,
+    quaternion_to_yaw,
+    se3_to_tq,
+    tq_to_se3,
+    yaw_to_quaternion,
+)
+from cinav.geometry import quaternion_to_rotation as quaternion_to_rotation
+from cinav.geometry import rotation_to_quaternion as rotation_to_quaternion
 from cinav.io.atomic import atomic_write_text
 from cinav.io.text import read_numeric_rows
 
 __all__ = [
     "TumTrajectory",
+    "matrices_to_tum",
     "planar_to_tum",
     "quaternion_to_rotation",
     "read_tum_trajectory",
     "rotation_to_quaternion",
+    "tum_to_matrices",
     "tum_to_planar",
     "write_tum_trajectory",
 ]
@@ -118,11 +132,8 @@ def planar_to_tum(poses, timestamps=None) -> TumTrajectory:
     t = np.arange(n, dtype=np.float64) if timestamps is None else np.asarray(timestamps, float)
     if t.shape != (n,):
         raise InputError(f"planar_to_tum: timestamps must have shape ({n},), got {t.shape}")
-    half = np.deg2rad(p[:, 2]) / 2
-    q = np.zeros((n, 4))
-    q[:, 2] = np.sin(half)
-    q[:, 3] = np.cos(half)
-    xyz = np.column_stack([p[:, 0] / 1000.0, p[:, 1] / 1000.0, np.zeros(n)])
+    q = yaw_to_quaternion(np.deg2rad(p[:, 2]))
+    xyz = np.column_stack([mm_to_m(p[:, 0]), mm_to_m(p[:, 1]), np.zeros(n)])
     return TumTrajectory(t, xyz, q)
 
 
@@ -132,48 +143,19 @@ def tum_to_planar(trajectory: TumTrajectory) -> np.ndarray:
     θ is unwrapped along the sequence (accumulated, like the thesis's odometry), starting in
     (-180°, 180°].
     """
-    q = np.asarray(trajectory.quaternions, dtype=np.float64)
-    qx, qy, qz, qw = q.T
-    yaw = np.arctan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+    yaw = quaternion_to_yaw(trajectory.quaternions)
     theta = np.rad2deg(np.unwrap(yaw)) if len(yaw) else yaw
-    xy = np.asarray(trajectory.positions, dtype=np.float64)[:, :2] * 1000.0
+    xy = m_to_mm(np.asarray(trajectory.positions, dtype=np.float64)[:, :2])
     return np.column_stack([xy, theta])
 
 
-def rotation_to_quaternion(R) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) → unit quaternions (..., 4) ``qx qy qz qw`` with qw ≥ 0."""
-    R = np.asarray(R, dtype=np.float64)
-    m = R.reshape(-1, 3, 3)
-    # Shepperd's method through the symmetric 4×4 K matrix: the eigenvector of its largest
-    # eigenvalue is the quaternion, robust for every rotation angle.
-    k = np.empty((len(m), 4, 4))
-    k[:, 0, 0] = m[:, 0, 0] - m[:, 1, 1] - m[:, 2, 2]
-    k[:, 1, 1] = m[:, 1, 1] - m[:, 0, 0] - m[:, 2, 2]
-    k[:, 2, 2] = m[:, 2, 2] - m[:, 0, 0] - m[:, 1, 1]
-    k[:, 3, 3] = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
-    k[:, 0, 1] = k[:, 1, 0] = m[:, 0, 1] + m[:, 1, 0]
-    k[:, 0, 2] = k[:, 2, 0] = m[:, 0, 2] + m[:, 2, 0]
-    k[:, 1, 2] = k[:, 2, 1] = m[:, 1, 2] + m[:, 2, 1]
-    k[:, 0, 3] = k[:, 3, 0] = m[:, 2, 1] - m[:, 1, 2]
-    k[:, 1, 3] = k[:, 3, 1] = m[:, 0, 2] - m[:, 2, 0]
-    k[:, 2, 3] = k[:, 3, 2] = m[:, 1, 0] - m[:, 0, 1]
-    _, vecs = np.linalg.eigh(k / 3.0)
-    q = vecs[:, :, -1]
-    q *= np.where(q[:, 3:] < 0, -1.0, 1.0)
-    return q.reshape(*R.shape[:-2], 4)
+def matrices_to_tum(matrices, timestamps) -> TumTrajectory:
+    """Poses (n, 4, 4), translation in metres, and timestamps (n,) s → a :class:`TumTrajectory`."""
+    t = np.asarray(timestamps, dtype=np.float64)
+    positions, quaternions = se3_to_tq(matrices)
+    return TumTrajectory(t, positions, quaternions)
 
 
-def quaternion_to_rotation(q) -> np.ndarray:
-    """Quaternions (..., 4) ``qx qy qz qw`` → rotation matrices (..., 3, 3) (normalised first)."""
-    q = np.asarray(q, dtype=np.float64)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    x, y, z, w = np.moveaxis(q, -1, 0)
-    R = np.stack(
-        [
-            1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w),
-            2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
-            2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y),
-        ],
-        axis=-1,
-    )  # fmt: skip
-    return R.reshape(*q.shape[:-1], 3, 3)
+def tum_to_matrices(trajectory: TumTrajectory) -> np.ndarray:
+    """A :class:`TumTrajectory` → poses (n, 4, 4), translation in metres."""
+    return tq_to_se3(trajectory.positions, trajectory.quaternions)

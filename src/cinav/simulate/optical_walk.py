@@ -52,6 +52,7 @@ from pathlib import Path
 import numpy as np
 
 from cinav.errors import ConfigError, DatasetError, InputError
+from cinav.geometry import to_start_frame as _to_start_frame
 from cinav.simulate import _kernels as K
 from cinav.simulate.building import NOMINAL_PATHS, building_for_walk
 from cinav.simulate.render import BACKENDS, Camera, Lighting, Scene
@@ -293,18 +294,6 @@ def _sample_frames(
     y = np.interp(at, s, dense[:, 1])
     th = np.interp(at, s, h)
     return np.column_stack([x, y, th])
-
-
-def _to_start_frame(world: np.ndarray) -> np.ndarray:
-    """World poses (m, m, rad) → x mm, y mm, θ deg relative to the first pose."""
-    x0, y0, t0 = world[0]
-    dx, dy = world[:, 0] - x0, world[:, 1] - y0
-    c, s = math.cos(t0), math.sin(t0)
-    out = np.empty_like(world)
-    out[:, 0] = 1000.0 * (c * dx + s * dy)
-    out[:, 1] = 1000.0 * (-s * dx + c * dy)
-    out[:, 2] = np.degrees(world[:, 2] - t0)
-    return out
 
 
 def _odometry(world: np.ndarray, rng: np.random.Generator, model: OdometryModel) -> np.ndarray:

@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from cinav.errors import ConfigError
+from cinav.geometry import to_start_frame as _to_start_frame
 from cinav.simulate.rooms import Room, cast
 from cinav.simulate.rooms import room as get_room
 from cinav.tof.camera import SR3000, ToFFrame, measure, pixel_rays
@@ -155,15 +156,6 @@ def _world_poses(
     d = np.gradient(p, axis=0)
     th = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
     return np.column_stack([xy, np.interp(sf, s, th)])
-
-
-def _to_start_frame(world: np.ndarray) -> np.ndarray:
-    """World poses (m, rad) → start frame (mm, degrees)."""
-    d = world[:, :2] - world[0, :2]
-    c, s = np.cos(world[0, 2]), np.sin(world[0, 2])
-    x = c * d[:, 0] + s * d[:, 1]
-    y = -s * d[:, 0] + c * d[:, 1]
-    return np.column_stack([x * 1000, y * 1000, np.degrees(world[:, 2] - world[0, 2])])
 
 
 def _odometry(world: np.ndarray, rng: np.random.Generator, m: ToFOdometryModel) -> np.ndarray:

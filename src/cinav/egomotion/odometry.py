@@ -1,0 +1,523 @@
+"""The egomotion front class: one frame in, one pose out (thesis Algorithm 3.1, per frame).
+
+:class:`Egomotion` keeps the state of a run (the previous codebook, the keyframe, the path,
+the wall-heading filter) and :meth:`Egomotion.register_frame` takes one frame through the
+stages of Algorithm 3.1 and of cinav's additions, each a small method, as kiss-icp's
+``KissICP.register_frame`` does:
+
+1. :meth:`~Egomotion._codebook`: a Neural Gas codebook of the cloud (appendix B.2);
+2. :meth:`~Egomotion._prior_step`: the motion prior (null motion, constant velocity or the
+   odometry step);
+3. :meth:`~Egomotion._thesis_step`: the registration of the previous codebook onto the current
+   one by the ES (section 3.2.3) or one of the thesis's peers (:func:`register_step`),
+   composed as ``P_t = P_{t−1} · T_t⁻¹`` (3.2.4);
+4. :meth:`~Egomotion._refinement`: cinav's keyframe point-to-plane refinement
+   (:mod:`cinav.egomotion.point_to_plane`);
+5. :meth:`~Egomotion._wall_heading`: cinav's heading fused with the walls' orientation
+   (:mod:`cinav.egomotion.manhattan`);
+6. :meth:`~Egomotion._update_keyframe`: a new keyframe once the motion since the last exceeds
+   ``keyframe_mm`` or ``keyframe_deg``.
+
+The class works in the clouds' unit (mm) and takes arrays only; a live program and
+:func:`cinav.egomotion.pipeline.run_egomotion` (a loop over the frames) call the same step.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from cinav.egomotion.config import CINAV_METHODS, THESIS_METHODS, EgomotionConfig
+from cinav.errors import ConfigError, InputError
+from cinav.geometry import (
+    matrix_to_planar,
+    planar_to_matrix4,
+    project_planar,
+    rotation_angle,
+)
+from cinav.tof.mount import Mount
+
+__all__ = ["Egomotion", "StepResult", "register_step"]
+
+_MANHATTAN_K = 50  # neighbours of a normal for the wall heading (σ 0.4° vs 0.6° with 20)
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """What :meth:`Egomotion.register_frame` gives for one frame (translations in mm).
+
+    Attributes
+    ----------
+    index : int
+        The frame's index in the run (0 for the first).
+    pose_mm : ndarray (4, 4)
+        The frame's pose in the first frame's coordinates.
+    step_mm : ndarray (4, 4)
+        Its motion since the previous frame, ``P_{t−1}⁻¹ P_t`` (the identity for frame 0).
+    degenerate : bool
+        Too few points, a failed registration or an unobservable refinement: the step is
+        the prior's.
+    observability : float
+        The refinement's degeneracy measure (1 for the first frame, NaN where the method
+        does not measure it).
+    n_points : int
+        Points of the frame's cloud.
+    new_keyframe : bool
+        The frame became the refinement's keyframe.
+    """
+
+    index: int
+    pose_mm: np.ndarray
+    step_mm: np.ndarray
+    degenerate: bool
+    observability: float
+    n_points: int
+    new_keyframe: bool
+
+
+@dataclass
+class _Keyframe:
+    pose: np.ndarray  # (4, 4) mm
+    points: np.ndarray
+    normals: np.ndarray
+    tree: object
+
+
+def register_step(
+    source: np.ndarray,
+    target: np.ndarray,
+    method: str,
+    rng: np.random.Generator,
+    *,
+    planar: bool = True,
+    initial: np.ndarray | None = None,
+    es_backend: str = "auto",
+    es_max_generations: int = 300,
+) -> np.ndarray:
+    """The 4×4 transform (point units) taking ``source`` points onto ``target`` points.
+
+    ``method`` is one of :data:`~cinav.egomotion.config.THESIS_METHODS`; ``initial`` (4×4)
+    seeds the ES population (the null motion when None) and the ICPs' first guess.
+
+    Notes
+    -----
+    Section 3.2.3 (the ES, eqs. 3.2–3.6) and its peers of table 3.1 (Besl–McKay, Zinsser and
+    Jost ICP; Chow's dynamic GA).
+    """
+    init = np.eye(4) if initial is None else np.asarray(initial, dtype=np.float64)
+    if method in ("es", "es-mean"):
+        from cinav.egomotion.evolution_strategy import es_register
+
+        es = {
+            "rng": rng,
+            "fitness": "median" if method == "es" else "mean",
+            "backend": es_backend,
+            "max_generations": es_max_generations,
+        }
+        if planar:
+            h0 = (init[0, 3], init[1, 3], float(np.arctan2(init[1, 0], init[0, 0])))
+            res = es_register(source, target, initial=h0, **es)
+            return planar_to_matrix4(res.transform[:3])
+        from scipy.spatial.transform import Rotation
+
+        from cinav.egomotion.evolution_strategy import transform_matrix
+
+        h0 = np.concatenate([init[:3, 3], Rotation.from_matrix(init[:3, :3]).as_euler("xyz")])
+        res = es_register(source, target, initial=h0, dof=6, **es)
+        return transform_matrix(res.transform)
+    from cinav.egomotion import genetic, icp
+
+    d = source.shape[1]
+    if method == "chow":
+        res = genetic.chow_dynamic_ga(
+            source, target, planar=planar, random_state=int(rng.integers(2**31))
+        )
+    else:
+        fn = {"besl": icp.besl_mckay_icp, "zinsser": icp.zinsser_icp, "jost": icp.jost_icp}
+        ini = init[np.ix_([0, 1, 3], [0, 1, 3])] if d == 2 else init
+        res = fn[method](source, target, planar=planar, initial=ini)
+    T = np.asarray(res.transform)
+    if T.shape == (3, 3):
+        return planar_to_matrix4(matrix_to_planar(T))
+    return T
+
+
+def odometry_information(step: np.ndarray, cfg: EgomotionConfig, planar: bool) -> np.ndarray:
+    """Λ = Σ⁻¹ of an odometry step's error: (Δx, Δy, Δθ), or (rotation vector, t) in 6-DoF.
+
+    σ_t = ``odometry_sigma_mm`` + 1 % of the step, σ_r = ``odometry_sigma_deg`` +
+    ``odometry_turn_fraction`` of the turn (cinav's odometry fusion, not the thesis's).
+    """
+    st = cfg.odometry_sigma_mm + 0.01 * float(np.linalg.norm(step[:3, 3]))
+    sr = np.radians(cfg.odometry_sigma_deg) + cfg.odometry_turn_fraction * rotation_angle(step)
+    if planar:
+        return np.diag([1 / st**2, 1 / st**2, 1 / sr**2])
+    return np.diag([1 / sr**2] * 3 + [1 / st**2] * 3)
+
+
+def as_cloud(frame, mount: Mount | None, index: int) -> np.ndarray:
+    """A frame as an (n, 3) cloud in mm: the cloud itself, or the five ToF arrays filtered.
+
+    The five (144, 176) arrays (amplitude, distance, x, y, z) of an appendix-E walk go through
+    the thesis's reliability and floor filters (eq. 3.1, :func:`cinav.tof.reliability.
+    filter_points`) and the camera ``mount``.
+    """
+    if isinstance(frame, tuple | list) and len(frame) == 5:
+        from cinav.tof.reliability import filter_points
+
+        return filter_points(*frame, mount=mount)[1]
+    cloud = np.asarray(frame, dtype=np.float64)
+    if cloud.ndim != 2 or cloud.shape[1] != 3:
+        raise InputError(
+            f"frame {index}: expected an (n, 3) cloud in mm or the five (144, 176) ToF arrays, "
+            f"got shape {cloud.shape}"
+        )
+    return cloud
+
+
+def with_headings(
+    poses: list[np.ndarray], steps: list[np.ndarray], headings: np.ndarray
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Planar poses re-chained with new headings for frames 1…n (frame 0 stays the origin).
+
+    Each step keeps its translation in the frame it started from; the poses are composed
+    again from the origin with the new headings.
+    """
+    out = [poses[0]]
+    for k, step in enumerate(steps):
+        prev = out[-1]
+        pose = np.eye(4)
+        pose[:3, 3] = prev[:3, 3] + prev[:3, :3] @ step[:3, 3]
+        c, s = np.cos(headings[k]), np.sin(headings[k])
+        pose[:2, :2] = [[c, -s], [s, c]]
+        out.append(pose)
+    new_steps = [np.linalg.inv(a) @ b for a, b in itertools.pairwise(out)]
+    return out, new_steps
+
+
+class Egomotion:
+    """Frame-by-frame egomotion (Algorithm 3.1 and cinav's methods), state on the instance.
+
+    Parameters
+    ----------
+    config : EgomotionConfig, optional
+    planar : bool
+        Planar robot motion (robot-frame clouds, z up); ``config.dof`` other than ``"auto"``
+        decides instead.
+    mount : Mount, optional
+        The camera mount for raw ToF frames (default: the simulator's).
+    has_odometry : bool
+        Whether each frame will come with an odometry step (``prior="auto"`` then picks the
+        odometry prior for cinav's methods).
+
+    Attributes
+    ----------
+    config : EgomotionConfig
+    planar : bool
+    prior : str
+        The motion prior in use (``"auto"`` resolved).
+    poses_mm, steps_mm : list of ndarray (4, 4)
+        The path so far (frame 0 is the identity) and its steps.
+    degenerate, observability, n_points : list
+        Per frame, as :class:`StepResult`.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> room = rng.uniform(-2000, 2000, (400, 3))
+    >>> ego = Egomotion(EgomotionConfig(method="besl", codebook=20))
+    >>> [ego.register_frame(room).degenerate for _ in range(2)]
+    [False, False]
+    """
+
+    def __init__(
+        self,
+        config: EgomotionConfig | None = None,
+        *,
+        planar: bool = True,
+        mount: Mount | None = None,
+        has_odometry: bool = False,
+    ) -> None:
+        from cinav.egomotion.point_to_plane import PointToPlaneConfig
+
+        cfg = config or EgomotionConfig()
+        if cfg.dof != "auto":
+            planar = cfg.dof == "planar"
+        prior = cfg.prior
+        if prior == "auto":
+            if cfg.method in THESIS_METHODS:
+                prior = "none"
+            else:
+                prior = "odometry" if has_odometry else "constant-velocity"
+        if prior == "odometry" and not has_odometry:
+            raise ConfigError("prior='odometry' needs odometry poses; these data have none")
+        self.config, self.planar, self.prior, self.mount = cfg, bool(planar), prior, mount
+        self._refine = cfg.method in CINAV_METHODS
+        self._codebooks = cfg.method in THESIS_METHODS or cfg.method == "es-p2pl"
+        self._p2pl = PointToPlaneConfig(
+            max_distance=cfg.max_distance_mm,
+            min_distance=cfg.min_distance_mm,
+            schedule_iterations=max(cfg.icp_iterations // 2, 1),
+            max_iterations=cfg.icp_iterations,
+            kernel_scale=cfg.kernel_mm,
+            tolerance=cfg.icp_tolerance_mm,
+            correlation=1.0,
+        )
+        self._rng = np.random.default_rng(cfg.seed)
+        self.poses_mm: list[np.ndarray] = [np.eye(4)]
+        self.steps_mm: list[np.ndarray] = []
+        self.degenerate: list[bool] = []
+        self.observability: list[float] = [1.0]
+        self.n_points: list[int] = []
+        self._previous_code: np.ndarray | None = None
+        self._key: _Keyframe | None = None
+        self._last_step = np.eye(4)
+        self._manhattan = None
+        if cfg.manhattan:
+            if not self.planar:
+                raise ConfigError("manhattan: the wall heading needs planar motion (dof 'planar')")
+            from cinav.egomotion.manhattan import ManhattanHeading
+
+            self._manhattan = ManhattanHeading(measurement_sigma_deg=cfg.manhattan_sigma_deg)
+
+    @property
+    def dof(self) -> str:
+        """``"planar"`` or ``"6dof"``."""
+        return "planar" if self.planar else "6dof"
+
+    def register_frame(self, frame, odometry_step: np.ndarray | None = None) -> StepResult:
+        """Take one frame through the stages; return its pose.
+
+        Parameters
+        ----------
+        frame : (n, 3) ndarray, mm, or the five (144, 176) ToF arrays
+            Robot frame (z up) for planar motion, camera frame for 6-DoF.
+        odometry_step : (4, 4) ndarray, optional
+            The odometry's motion since the previous frame, translation in mm (the clouds'
+            unit); needed from frame 1 on with ``prior="odometry"``.
+        """
+        i = len(self.n_points)
+        cloud = as_cloud(frame, self.mount, i)
+        self.n_points.append(len(cloud))
+        cfg = self.config
+        ok = len(cloud) >= max(cfg.min_points, cfg.codebook if not self._refine else 0)
+        code = self._codebook(cloud, ok, i)
+        if i == 0:
+            return self._first_frame(cloud, ok, code)
+        M_prior = self._prior_step(odometry_step, i)
+        M, bad = self._thesis_step(ok, code, M_prior)
+        flagged, obs, new_key = False, float("nan"), False
+        if self._refine and ok:
+            M, bad, flagged, obs, new_key = self._refinement(cloud, M, bad, M_prior)
+        if bad:
+            M = M_prior
+        bad = bad or flagged
+        if self.planar:
+            M = project_planar(M)
+        voxels = None  # the frame's voxels, once computed (wall heading, new keyframe)
+        if self._manhattan is not None:
+            M, voxels = self._wall_heading(cloud, ok, M, bad)
+        self.poses_mm.append(self.poses_mm[-1] @ M)
+        self.steps_mm.append(M)
+        self.degenerate.append(bad)
+        self.observability.append(obs)
+        self._last_step = M
+        if self._refine and ok and self._key is not None:
+            new_key = self._update_keyframe(cloud, voxels) or new_key
+        self._previous_code = code if code is not None else self._previous_code
+        return StepResult(i, self.poses_mm[-1].copy(), M.copy(), bad, obs, len(cloud), new_key)
+
+    def trajectory_mm(self) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """The path and its steps (mm); with ``manhattan_smooth``, the headings smoothed.
+
+        Smoothing runs the wall-heading filter backwards over the whole run (offline, as
+        table 3.1 is computed); the causal path is :attr:`poses_mm`.
+        """
+        if self._manhattan is not None and self.config.manhattan_smooth and len(self.poses_mm) > 1:
+            return with_headings(self.poses_mm, self.steps_mm, self._manhattan.smoothed())
+        return self.poses_mm, self.steps_mm
+
+    # --- stages ---------------------------------------------------------------------------
+
+    def _first_frame(self, cloud: np.ndarray, ok: bool, code: np.ndarray | None) -> StepResult:
+        """Frame 0 is the origin; it becomes the first keyframe of a refinement."""
+        self.degenerate.append(not ok)
+        self._previous_code = code
+        new_key = False
+        if self._refine and ok:
+            self._key = self._make_keyframe(cloud, np.eye(4))
+            new_key = self._key is not None
+        return StepResult(0, np.eye(4), np.eye(4), not ok, 1.0, len(cloud), new_key)
+
+    def _codebook(self, cloud: np.ndarray, ok: bool, i: int) -> np.ndarray | None:
+        """The frame's Neural Gas codebook (appendix B.2), for the methods that register them.
+
+        A warm start begins from the previous frame's codebook and anneals λ from 1 % of the
+        codebook size; the planar methods quantise the floor-plane projection (x, y).
+        """
+        from cinav.egomotion.neural_gas import NeuralGas
+
+        cfg = self.config
+        if not (ok and len(cloud) >= cfg.codebook and self._codebooks):
+            return None
+        pts = cloud[:, :2] if self.planar else cloud
+        if cfg.ng_warm_start and self._previous_code is not None:
+            ng = NeuralGas(
+                cfg.codebook,
+                mode=cfg.ng_mode,
+                n_epochs=3,
+                lam=(max(1.0, cfg.codebook / 100.0), 0.01),
+                init=self._previous_code,
+                random_state=cfg.seed + i,
+            )
+        else:
+            ng = NeuralGas(
+                cfg.codebook, mode=cfg.ng_mode, n_epochs=cfg.ng_epochs, random_state=cfg.seed + i
+            )
+        return ng.fit(pts).codebook_
+
+    def _prior_step(self, odometry_step: np.ndarray | None, i: int) -> np.ndarray:
+        """The motion prior: the odometry step, the previous step, or the null motion."""
+        if self.prior == "odometry":
+            if odometry_step is None:
+                raise ConfigError(f"prior='odometry': frame {i} came without an odometry step")
+            M = np.asarray(odometry_step, dtype=np.float64)
+        elif self.prior == "constant-velocity":
+            M = self._last_step
+        else:
+            M = np.eye(4)
+        return project_planar(M) if self.planar else M
+
+    def _thesis_step(
+        self, ok: bool, code: np.ndarray | None, M_prior: np.ndarray
+    ) -> tuple[np.ndarray, bool]:
+        """Register the previous codebook onto the current one: ``T_t``, and ``M = T_t⁻¹``.
+
+        Returns the step and whether the frame is degenerate (no codebook to register).
+        """
+        cfg = self.config
+        if ok and code is not None and self._previous_code is not None:
+            T = register_step(
+                self._previous_code,
+                code,
+                "es" if cfg.method == "es-p2pl" else cfg.method,
+                self._rng,
+                planar=self.planar,
+                initial=np.linalg.inv(M_prior),
+                es_backend=cfg.es_backend,
+                es_max_generations=cfg.es_max_generations,
+            )
+            return np.linalg.inv(T), not ok
+        return M_prior, (not ok) or self._codebooks
+
+    def _refinement(
+        self, cloud: np.ndarray, M: np.ndarray, bad: bool, M_prior: np.ndarray
+    ) -> tuple[np.ndarray, bool, bool, float, bool]:
+        """cinav's point-to-plane refinement of the step against the keyframe.
+
+        Returns ``(step, bad, flagged, observability, new_keyframe)``: without a keyframe the
+        frame becomes one and takes the prior's step.
+        """
+        pred = self.poses_mm[-1] @ (M if not bad else M_prior)
+        if self._key is None:
+            self._key = self._make_keyframe(cloud, pred)
+            return M_prior, True, False, float("nan"), self._key is not None
+        return (*self._register_to_keyframe(cloud, pred, M_prior), False)
+
+    def _register_to_keyframe(
+        self, cloud: np.ndarray, pred: np.ndarray, M_prior: np.ndarray
+    ) -> tuple[np.ndarray, bool, bool, float]:
+        """Point-to-plane ICP of the frame's voxels onto the keyframe, from ``pred``.
+
+        With the odometry prior and ``fuse_odometry`` the refinement is a MAP estimate. A
+        degenerate registration is flagged; without a fused prior its step falls back to the
+        prior, with one the MAP step is defined in every direction.
+        """
+        from cinav.egomotion.point_to_plane import point_to_plane_icp, voxel_downsample
+
+        cfg, key, last = self.config, self._key, self.poses_mm[-1]
+        src = voxel_downsample(cloud, cfg.source_voxel_mm)
+        if len(src) > cfg.source_points:
+            src = src[self._rng.choice(len(src), cfg.source_points, replace=False)]
+        key_inv = np.linalg.inv(key.pose)
+        prior_kw = {}
+        if self.prior == "odometry" and cfg.fuse_odometry:
+            prior_kw = {
+                "prior": key_inv @ last @ M_prior,
+                "prior_information": odometry_information(M_prior, cfg, self.planar),
+            }
+        res = point_to_plane_icp(
+            src,
+            key.points,
+            key.normals,
+            initial=key_inv @ pred,
+            planar=self.planar,
+            config=self._p2pl,
+            tree=key.tree,
+            **prior_kw,
+        )
+        obs = res.observability
+        unobservable = not np.isfinite(obs) or obs < cfg.min_observability
+        too_few = len(src) < cfg.min_points
+        flagged = too_few or res.inlier_fraction < cfg.min_inlier_fraction or unobservable
+        bad = flagged and not (prior_kw and not too_few)
+        M = M_prior if bad else np.linalg.inv(last) @ (key.pose @ res.transform)
+        return M, bad, flagged, obs
+
+    def _wall_heading(
+        self, cloud: np.ndarray, ok: bool, M: np.ndarray, bad: bool
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Fuse the step's heading with the walls' orientation modulo 90° (cinav's).
+
+        Returns the corrected step and the frame's voxels (reused by a new keyframe).
+        """
+        from cinav.egomotion.point_to_plane import estimate_normals, voxel_downsample
+
+        last = self.poses_mm[-1]
+        pose = last @ M
+        heading = float(np.arctan2(pose[1, 0], pose[0, 0]))
+        voxels = voxel_downsample(cloud, self.config.voxel_mm) if ok else cloud[:0]
+        normals = np.zeros((0, 3))
+        if len(voxels) >= max(_MANHATTAN_K, 10):
+            normals, _ = estimate_normals(voxels, _MANHATTAN_K)
+        # heading noise of this step: a registration errs more on a turn, and a
+        # degenerate frame took the prior's step (the odometry errs by % of a turn)
+        turn = np.degrees(abs(rotation_angle(M)))
+        sigma = 0.15 + (0.1 if bad else 0.05) * turn
+        fused = self._manhattan.update(heading, normals, step_sigma_deg=sigma)
+        if fused != heading:
+            c, s_ = np.cos(fused), np.sin(fused)
+            pose[:2, :2] = [[c, -s_], [s_, c]]
+            M = np.linalg.inv(last) @ pose
+        return M, voxels
+
+    def _update_keyframe(self, cloud: np.ndarray, voxels: np.ndarray | None) -> bool:
+        """A new keyframe once the motion since the last exceeds the keyframe thresholds."""
+        cfg = self.config
+        rel = np.linalg.inv(self._key.pose) @ self.poses_mm[-1]
+        if np.linalg.norm(rel[:3, 3]) > cfg.keyframe_mm or rotation_angle(rel) > np.radians(
+            cfg.keyframe_deg
+        ):
+            new = self._make_keyframe(cloud, self.poses_mm[-1], voxels)
+            if new is not None:
+                self._key = new
+                return True
+        return False
+
+    def _make_keyframe(
+        self, cloud: np.ndarray, pose: np.ndarray, voxels: np.ndarray | None = None
+    ) -> _Keyframe | None:
+        """The keyframe's voxels, normals and kd-tree; None for a too-sparse cloud."""
+        from scipy.spatial import cKDTree
+
+        from cinav.egomotion.point_to_plane import estimate_normals, voxel_downsample
+
+        cfg = self.config
+        v = voxel_downsample(cloud, cfg.voxel_mm) if voxels is None else voxels
+        if len(v) < max(cfg.normals_k, 10):
+            return None
+        tree = cKDTree(v)
+        n, _ = estimate_normals(v, cfg.normals_k, tree=tree)
+        return _Keyframe(pose, v, n, tree)
