@@ -12,9 +12,12 @@ of cinav inside their command functions, so that ``cinav --version`` stays fast.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
 from typing import Annotated
 
 import typer
@@ -98,9 +101,48 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
         The exit code: 0 on success, 1 for a :class:`cinav.CinavError` (printed as one
         line ``cinav: error: <message>`` on stderr, no traceback) or a failed run, 2 for a
-        usage error (click's usual message), 130 on Ctrl-C.
+        usage error (click's usual message), 130 on Ctrl-C, 143 on SIGTERM (both unwind
+        cleanly: temporary files and folders are removed, finished results kept).
     """
     args = list(sys.argv[1:] if argv is None else argv)
+    with _terminate_as_interrupt():
+        return _run(args)
+
+
+_TERMINATED = "cinav: terminated (SIGTERM); finished files are kept, partial ones removed"
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that every ``finally`` and ``with`` block runs.
+
+    Python's default SIGTERM ends the process at once: temporary folders of atomic writes
+    were left behind. Raised as an exception it unwinds like Ctrl-C (a ``BaseException``, not a
+    ``KeyboardInterrupt``, which typer would swallow into exit code 130).
+    """
+
+
+@contextlib.contextmanager
+def _terminate_as_interrupt() -> Iterator[None]:
+    """While the command runs, turn SIGTERM into :class:`Terminated` (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: object) -> None:
+        raise Terminated(f"signal {signum}")
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except (ValueError, OSError):  # not the main interpreter
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args: list[str]) -> int:
     try:
         rv = app(args=args, prog_name="cinav", standalone_mode=False)
     except CinavError as exc:
@@ -111,6 +153,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except _exception_types("Abort", "Abort"):
         print("Aborted!", file=sys.stderr)
         return 1
+    except Terminated:
+        print(_TERMINATED, file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print("Aborted!", file=sys.stderr)
         return 130
