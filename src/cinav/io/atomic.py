@@ -9,6 +9,7 @@ temporary file lives beside the target rather than in ``/tmp``.
 from __future__ import annotations
 
 import json
+import math
 import os
 import secrets
 from pathlib import Path
@@ -124,8 +125,9 @@ def atomic_write_json(
 
     Notes
     -----
-    Non-finite floats (NaN, ±inf) are written as ``NaN``/``Infinity`` as :mod:`json` does;
-    Python's reader accepts them.
+    The file is strict JSON (RFC 8259): a non-finite float (NaN, ±inf: "no value", e.g. the
+    mean time to goal of a run where no episode reached it) is written as ``null``, since the
+    bare ``NaN``/``Infinity`` that :mod:`json` writes by default are refused by most readers.
 
     Examples
     --------
@@ -141,8 +143,28 @@ def atomic_write_json(
       "x": 0.5
     }
     """
-    text = json.dumps(obj, indent=indent, sort_keys=sort_keys, default=_json_default)
+    text = json.dumps(
+        _finite_or_null(obj), indent=indent, sort_keys=sort_keys, default=_json_default,
+        allow_nan=False,
+    )  # fmt: skip
     return atomic_write_text(path, text + "\n")
+
+
+def _finite_or_null(obj: Any) -> Any:
+    """``obj`` with every non-finite float (Python, numpy scalar or array item) as None."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite_or_null(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite_or_null(v) for v in obj]
+    if isinstance(obj, np.floating):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, np.ndarray) and obj.dtype.kind in "fc":
+        return _finite_or_null(obj.tolist())
+    if isinstance(obj, np.ndarray) and obj.dtype == object:
+        return [_finite_or_null(v) for v in obj.tolist()]
+    return obj
 
 
 def to_jsonable(obj: Any) -> Any:
