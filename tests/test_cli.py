@@ -154,6 +154,7 @@ def test_help_exits_0(capsys):
     assert main(["reproduce", "--help"]) == 0
     out, _ = capsys.readouterr()
     assert "--quick" in out and "--only" in out and "--seed" in out
+    assert "--jobs" in out and "--data" in out
 
 
 def test_reproduce_lattice_end_to_end(tmp_path):
@@ -170,13 +171,10 @@ def test_reproduce_lattice_end_to_end(tmp_path):
 
 
 def test_reproduce_data_option(tmp_path, monkeypatch, capsys):
-    import json
-
-    from cinav.cli import main
-
-    monkeypatch.setenv("CINAV_SHARED_DATA", "")  # restored afterwards, whatever main sets
+    monkeypatch.setenv("CINAV_SHARED_DATA", "")
     assert main(["reproduce", "--out", str(tmp_path / "o"), "--data", str(tmp_path / "no")]) == 1
-    assert "no such folder" in capsys.readouterr().err
+    assert capsys.readouterr().err == f"cinav: error: --data {tmp_path / 'no'}: no such folder\n"
+    assert not (tmp_path / "o").exists()
     empty = tmp_path / "empty"
     empty.mkdir()
     code = main(
@@ -186,3 +184,72 @@ def test_reproduce_data_option(tmp_path, monkeypatch, capsys):
     assert code == 0
     doc = json.loads((tmp_path / "o" / "results.json").read_text())
     assert "skipped" in doc["chapters"]["lattice"]["results"]["real_walk"]
+    assert doc["data_dir"] == str(empty.resolve())
+    assert os.environ["CINAV_SHARED_DATA"] == ""  # the command passes the root, never sets it
+
+
+def _sees_data(*, seed, quick, data_dir):
+    return ChapterResult(
+        "data", "Data", {"data_dir": None if data_dir is None else str(data_dir)}, ""
+    )
+
+
+@pytest.mark.parametrize("jobs", [["-j", "1"], []])  # [] : one per core
+def test_reproduce_passes_the_data_root_down(tmp_path, monkeypatch, capsys, jobs):
+    monkeypatch.setattr(reproduce_mod, "CHAPTERS", {"data": _sees_data, "good": _good})
+    root = tmp_path / "root"
+    root.mkdir()
+    # The default root comes from the environment, read once by the command ...
+    monkeypatch.setenv("CINAV_SHARED_DATA", str(root))
+    assert main(["reproduce", "-o", str(tmp_path / "a"), *jobs]) == 0
+    top = json.loads((tmp_path / "a" / "results.json").read_text())
+    assert top["data_dir"] == str(root.resolve())
+    assert top["chapters"]["data"]["results"] == {"data_dir": str(root.resolve())}
+    assert top["jobs"] == (1 if jobs[1:] == ["1"] else min(2, os.cpu_count() or 1))
+    index = (tmp_path / "a" / "index.html").read_text()
+    assert f"<dt>data</dt><dd>{root.resolve()}</dd>" in index
+    # ... and --data wins over it.
+    other = tmp_path / "other"
+    other.mkdir()
+    assert main(["reproduce", "-o", str(tmp_path / "b"), "--data", str(other), *jobs]) == 0
+    top = json.loads((tmp_path / "b" / "results.json").read_text())
+    assert top["chapters"]["data"]["results"] == {"data_dir": str(other.resolve())}
+    # No root anywhere: recorded as null, shown as none.
+    monkeypatch.setenv("CINAV_SHARED_DATA", str(tmp_path / "missing"))
+    assert main(["reproduce", "-o", str(tmp_path / "c"), *jobs]) == 0
+    top = json.loads((tmp_path / "c" / "results.json").read_text())
+    assert top["data_dir"] is None and top["chapters"]["data"]["results"] == {"data_dir": None}
+    assert "<dt>data</dt><dd>none</dd>" in (tmp_path / "c" / "index.html").read_text()
+
+
+def test_reproduce_jobs_must_be_positive(tmp_path, capsys):
+    assert main(["reproduce", "--out", str(tmp_path), "--jobs", "0"]) == 2
+    assert "Invalid value for '--jobs'" in capsys.readouterr().err
+
+
+def test_sigterm_during_reproduce_unwinds_instead_of_killing():
+    import signal
+
+    from cinav.cli.reproduce import _sigterm_unwinds
+
+    before = signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        with pytest.raises(SystemExit) as info, _sigterm_unwinds():
+            os.kill(os.getpid(), signal.SIGTERM)
+            for _ in range(100):  # the handler runs at the next bytecode boundary
+                pass
+        assert info.value.code == 128 + signal.SIGTERM
+        assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+
+        # A handler set by the caller is kept, not replaced.
+        def mine(signum, frame):
+            raise KeyboardInterrupt
+
+        signal.signal(signal.SIGTERM, mine)
+        with pytest.raises(KeyboardInterrupt), _sigterm_unwinds():
+            os.kill(os.getpid(), signal.SIGTERM)
+            for _ in range(100):
+                pass
+        assert signal.getsignal(signal.SIGTERM) is mine
+    finally:
+        signal.signal(signal.SIGTERM, before)

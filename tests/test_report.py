@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import stat
+import time
 from pathlib import Path
 
 import numpy as np
@@ -327,3 +329,284 @@ def test_chapter_figures_are_written_beside_the_results(tmp_path):
     res = run_reproduce(tmp_path / "out", chapters={"fig": chapter})
     assert not res.failed
     assert (tmp_path / "out" / "fig" / "a.png").read_bytes() == png
+
+
+# --- the data root, passed explicitly -------------------------------------------------------
+
+
+def _data_chapter(*, seed, quick, data_dir):
+    return ChapterResult(
+        "data", "Sees data", {"data_dir": None if data_dir is None else str(data_dir)}, "text"
+    )
+
+
+def test_data_dir_is_passed_to_every_chapter_that_takes_it(tmp_path, monkeypatch):
+    root = tmp_path / "data"
+    root.mkdir()
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.setenv("CINAV_SHARED_DATA", str(elsewhere))  # read by nobody below
+    monkeypatch.chdir(tmp_path)
+    chapters = {"data": _data_chapter, "old": _ok_chapter("old")}  # "old" takes no data_dir
+
+    res = run_reproduce(tmp_path / "out", data_dir="data", chapters=chapters)  # relative
+    assert res.ok
+    assert res.data_dir == root.resolve()
+    assert res.chapters["data"].result.results == {"data_dir": str(root.resolve())}
+    top = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert top["data_dir"] == str(root.resolve())
+    assert json.loads((tmp_path / "out" / "data" / "results.json").read_text())["data_dir"] == (
+        str(root.resolve())
+    )
+    assert f"- data: {root.resolve()}" in (tmp_path / "out" / "summary.md").read_text()
+
+    # No data root: the chapters are told so, whatever the environment says.
+    res = run_reproduce(tmp_path / "none", chapters=chapters)
+    assert res.chapters["data"].result.results == {"data_dir": None}
+    assert json.loads((tmp_path / "none" / "results.json").read_text())["data_dir"] is None
+
+    with pytest.raises(ConfigError, match="no such folder"):
+        run_reproduce(tmp_path / "never", data_dir=tmp_path / "missing", chapters=chapters)
+    assert not (tmp_path / "never").exists()
+
+
+def test_the_report_chapters_take_the_data_root_and_not_the_environment(tmp_path, monkeypatch):
+    import inspect
+
+    from cinav.report import lattice_chapter, places_chapter
+    from cinav.report.reproduce import _resolve
+
+    for name in ("lattice", "places", "optical-walks"):
+        assert "data_dir" in inspect.signature(_resolve(CHAPTERS[name])).parameters, name
+    # A data root without GardensPoint: the sections say where they looked ...
+    root = tmp_path / "root"
+    (root / "places" / "gardens_point_walking" / "day_left").mkdir(parents=True)
+    assert str(root) in lattice_chapter._real_walk_section(True, root)["skipped"]
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert str(empty) in places_chapter._gardens_point(True, empty)["skipped"]
+    # ... and without one they skip, even with the environment pointing at real data.
+    from conftest import shared_data_dir
+
+    monkeypatch.setenv("CINAV_SHARED_DATA", str(shared_data_dir()))
+    monkeypatch.chdir(tmp_path)
+    assert "no data folder given" in lattice_chapter._real_walk_section(True, None)["skipped"]
+    assert "no data folder given" in places_chapter._gardens_point(True, None)["skipped"]
+
+
+# --- jobs: chapters in worker processes -----------------------------------------------------
+# Worker processes are started fresh (spawn): the chapters below are module-level functions,
+# imported by name in the worker, and report back only through their results and files.
+
+
+def _fast_chapter(name, *, seed, quick, data_dir):
+    marker = data_dir / f"{name}.pid"
+    marker.write_text(str(os.getpid()))
+    if (data_dir / "rendezvous").exists():
+        # Wait for the other chapter to start: passes only if both run at the same time.
+        other = data_dir / ("beta.pid" if name == "alpha" else "alpha.pid")
+        for _ in range(1200):
+            if other.exists():
+                break
+            time.sleep(0.05)
+        else:
+            raise TimeoutError(f"{other.name} never appeared: the chapters did not overlap")
+    return ChapterResult(
+        name,
+        f"Fast {name}",
+        {"score": np.float64(0.25) * (seed + 1), "table": np.arange(3), "quick": quick},
+        f"## Fast {name}\n\n| metric | ours |\n|---|---|\n| {name} | {seed} |",
+        config={"seed": seed, "quick": quick},
+        figures={f"{name}.png": b"\x89PNG\r\n\x1a\n" + name.encode()},
+        data_note="two fake chapters",
+    )
+
+
+def _alpha(*, seed, quick, data_dir):
+    return _fast_chapter("alpha", seed=seed, quick=quick, data_dir=data_dir)
+
+
+def _beta(*, seed, quick, data_dir):
+    return _fast_chapter("beta", seed=seed, quick=quick, data_dir=data_dir)
+
+
+def _dying_chapter(*, seed, quick):
+    os._exit(3)  # as a segfault or the OOM killer would: no exception, no record
+
+
+def _sleeping_chapter(*, seed, quick, data_dir):
+    import tempfile
+
+    with tempfile.TemporaryDirectory(dir=data_dir / "scratch") as tmp:
+        (data_dir / "sleeping.pid").write_text(f"{os.getpid()} {tmp}")
+        time.sleep(120)
+    return ChapterResult("sleeping", "Never", {}, "")
+
+
+def _strip_times(doc):
+    """A record without what differs from run to run: seconds, clocks, jobs."""
+    if isinstance(doc, dict):
+        skip = {"elapsed_s", "timestamp", "finished", "jobs"}
+        return {k: _strip_times(v) for k, v in doc.items() if k not in skip}
+    if isinstance(doc, list):
+        return [_strip_times(v) for v in doc]
+    return doc
+
+
+def _strip_seconds(text):
+    return re.sub(r" in \d+\.\d s|started: .*|jobs: \d+", "", text)
+
+
+def test_jobs_2_writes_the_same_records_as_jobs_1(tmp_path):
+    data = tmp_path / "data"
+    data.mkdir()
+    chapters = {"alpha": _alpha, "beta": _beta}
+    one = run_reproduce(tmp_path / "j1", seed=2, quick=True, data_dir=data, chapters=chapters)
+    pids_1 = {n: int((data / f"{n}.pid").read_text()) for n in chapters}
+    (data / "rendezvous").write_text("")
+    two = run_reproduce(
+        tmp_path / "j2", seed=2, quick=True, data_dir=data, chapters=chapters, jobs=2
+    )
+    pids_2 = {n: int((data / f"{n}.pid").read_text()) for n in chapters}
+
+    assert one.ok and two.ok and (one.jobs, two.jobs) == (1, 2)
+    assert pids_1 == {"alpha": os.getpid(), "beta": os.getpid()}  # in this process
+    assert os.getpid() not in pids_2.values() and pids_2["alpha"] != pids_2["beta"]
+    top_1 = json.loads((tmp_path / "j1" / "results.json").read_text())
+    top_2 = json.loads((tmp_path / "j2" / "results.json").read_text())
+    assert top_2["jobs"] == 2 and top_2["complete"] is True
+    assert top_1["chapters"]["alpha"]["results"] == {
+        "score": 0.75,
+        "table": [0, 1, 2],
+        "quick": True,
+    }
+    assert _strip_times(top_2) == _strip_times(top_1)
+    for name in chapters:
+        for f in ("results.json", "summary.md", f"{name}.png"):
+            a = (tmp_path / "j1" / name / f).read_bytes()
+            b = (tmp_path / "j2" / name / f).read_bytes()
+            if f == "results.json":
+                assert _strip_times(json.loads(b)) == _strip_times(json.loads(a))
+            else:
+                assert _strip_seconds(b.decode("latin-1")) == _strip_seconds(a.decode("latin-1"))
+    summary_1 = (tmp_path / "j1" / "summary.md").read_text()
+    summary_2 = (tmp_path / "j2" / "summary.md").read_text()
+    assert "- jobs: 2" in summary_2
+    assert _strip_seconds(summary_2) == _strip_seconds(summary_1)
+    # The in-memory records match too, in registry order.
+    assert list(two.chapters) == ["alpha", "beta"]
+    assert two.chapters["beta"].result.figures == one.chapters["beta"].result.figures
+    assert two.chapters["alpha"].folder == tmp_path / "j2" / "alpha"
+    for out in (tmp_path / "j1", tmp_path / "j2"):
+        assert not list(out.rglob("*.tmp"))
+
+
+def test_a_chapter_failing_in_a_worker_is_recorded_as_in_process(tmp_path):
+    data = tmp_path / "data"
+    data.mkdir()
+    chapters = {"alpha": _alpha, "broken": _raising_chapter, "dies": _dying_chapter}
+    events = []
+    res = run_reproduce(
+        tmp_path / "out",
+        data_dir=data,
+        chapters=chapters,
+        jobs=3,
+        progress=lambda run: events.append((run.name, run.status)),
+    )
+    assert res.failed == ["broken", "dies"]
+    assert res.chapters["alpha"].status == "ok"
+    broken = res.chapters["broken"]
+    assert broken.error == "DatasetError: frame 7 of walk.npz has 3 channels, expected 1"
+    assert "Traceback" in broken.traceback and "_raising_chapter" in broken.traceback
+    on_disk = json.loads((tmp_path / "out" / "broken" / "results.json").read_text())
+    assert on_disk["error"]["type"] == "DatasetError"
+    assert "_raising_chapter" in on_disk["error"]["traceback"]
+    # The same failure in this process gives the same record, traceback included.
+    alone = run_reproduce(tmp_path / "alone", chapters={"broken": _raising_chapter})
+    assert broken.traceback == alone.chapters["broken"].traceback
+    top = json.loads((tmp_path / "out" / "results.json").read_text())
+    top_alone = json.loads((tmp_path / "alone" / "results.json").read_text())
+    assert top["chapters"]["broken"]["error"] == top_alone["chapters"]["broken"]["error"]
+    # A worker that dies without a word is a failed chapter too, with its exit code.
+    dies = res.chapters["dies"]
+    assert dies.error_type == "WorkerDied" and "exited with code 3" in dies.error_message
+    assert top["chapters"]["dies"]["status"] == "failed"
+    assert json.loads((tmp_path / "out" / "dies" / "results.json").read_text())["status"] == (
+        "failed"
+    )
+    assert sorted(events) == sorted(
+        [(n, "running") for n in chapters] + [("alpha", "ok"), ("broken", "failed"),
+                                              ("dies", "failed")]
+    )  # fmt: skip
+
+
+def test_jobs_start_the_longest_chapters_first_and_keep_registry_order(tmp_path):
+    # Fake chapters under the real chapters' names (registry order as in CHAPTERS).
+    names = ["lattice", "places", "egomotion", "hose"]
+    chapters = {n: _ok_chapter_module for n in names}
+    starts = []
+
+    def progress(run):
+        if run.status == "running":
+            starts.append(run.name)
+
+    res = run_reproduce(tmp_path / "out", chapters=chapters, jobs=2, progress=progress)
+    assert res.ok
+    assert starts[:2] == ["egomotion", "places"] and starts[-1] == "lattice"
+    assert list(res.chapters) == names
+    top = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert sorted(top["chapters"]) == sorted(names)
+    summary = (tmp_path / "out" / "summary.md").read_text()
+    assert [summary.index(f"`{n}`") for n in names] == sorted(
+        summary.index(f"`{n}`") for n in names
+    )
+
+
+def _ok_chapter_module(*, seed, quick):
+    return ChapterResult("any", "", {"seed": seed}, "body")
+
+
+def test_interrupting_a_parallel_run_stops_the_workers_and_keeps_no_temporary_files(tmp_path):
+    data = tmp_path / "data"
+    (data / "scratch").mkdir(parents=True)
+    # Started in this order (none is in LONGEST_FIRST): sleeping and alpha, then third.
+    chapters = {"sleeping": _sleeping_chapter, "alpha": _alpha, "third": _alpha}
+
+    def progress(run):
+        # Once the sleeper sits inside its temporary folder, Ctrl-C the parent.
+        if run.name == "alpha" and run.status == "ok":
+            marker = data / "sleeping.pid"
+            for _ in range(1200):
+                if marker.exists():
+                    break
+                time.sleep(0.05)
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_reproduce(tmp_path / "out", data_dir=data, chapters=chapters, jobs=2, progress=progress)
+    pid, tmp = (data / "sleeping.pid").read_text().split()
+    assert not Path(tmp).exists()  # the worker unwound its `with` before exiting
+    assert list((data / "scratch").iterdir()) == []
+    with pytest.raises(ProcessLookupError):
+        os.kill(int(pid), 0)
+    top = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert top["complete"] is False
+    assert top["chapters"]["alpha"]["status"] == "ok"  # finished chapters are kept
+    assert top["chapters"]["sleeping"]["status"] == "running"
+    assert top["chapters"]["third"]["status"] == "pending"
+    assert (tmp_path / "out" / "alpha" / "results.json").exists()
+    assert not (tmp_path / "out" / "sleeping").exists()
+    assert not list((tmp_path / "out").rglob("*.tmp"))
+
+
+def test_jobs_must_be_positive_and_chapters_sendable(tmp_path):
+    for jobs in (0, -1, 1.5, True, "2"):
+        with pytest.raises(ConfigError, match="jobs must be a positive integer"):
+            run_reproduce(tmp_path / "o", chapters={"a": _ok_chapter("a")}, jobs=jobs)
+    local = {"a": _ok_chapter("a"), "b": _ok_chapter("b")}  # closures: not importable
+    with pytest.raises(ConfigError, match="'a' cannot be sent to a worker process"):
+        run_reproduce(tmp_path / "o", chapters=local, jobs=2)
+    assert not (tmp_path / "o").exists()
+    # One chapter, or jobs=1: no worker is needed, so closures are fine.
+    assert run_reproduce(tmp_path / "p", chapters={"a": _ok_chapter("a")}, jobs=4).jobs == 1
+    assert run_reproduce(tmp_path / "q", chapters=local, jobs=1).ok

@@ -2,11 +2,20 @@
 
 from __future__ import annotations
 
+import pytest
+
 from cinav.report.places_chapter import run_places_chapter
+from conftest import shared_data_dir
 
 
-def test_places_chapter_quick():
-    res = run_places_chapter(seed=0, quick=True)
+@pytest.fixture(scope="module")
+def places_quick():
+    """The quick places chapter, run once, on the real data root where there is one."""
+    return run_places_chapter(seed=0, quick=True, data_dir=shared_data_dir())
+
+
+def test_places_chapter_quick(places_quick):
+    res = places_quick
     walk = res.results["walk_01"]
     for row in walk["lham"]["strict"] + walk["lham"]["tolerance_0.5"]:
         total = row["correct"] + row["wrong"] + row["multiple"] + row["none"]
@@ -17,9 +26,13 @@ def test_places_chapter_quick():
     assert all(t <= s for s, t in zip(strict_none, tolerant_none, strict=True))
     assert all(0.0 <= r <= 1.0 for r in walk["online"]["raw_rates"])
     assert "Table 2.1" in res.summary_md and "2.5 unsupervised landmarks" in res.summary_md
-    gp = res.results["gardens_point"]
-    if "skipped" not in gp:
-        assert gp["best"]["day_right→night_right"] > 0.6
+
+
+def test_places_chapter_gardens_point(places_quick, gardens_point):
+    gp = places_quick.results["gardens_point"]
+    assert "skipped" not in gp, gp.get("skipped")  # the data are there: the rows must run
+    assert gp["root"] == str(gardens_point)
+    assert gp["best"]["day_right→night_right"] > 0.6
 
 
 def test_egomotion_chapter_quick():

@@ -108,6 +108,7 @@ def test_index_lists_every_chapter_and_the_run(report):
     assert res.timestamp in text
     assert "failed chaptersbroken" in text.replace("\n", "")
     assert "completeyes" in text.replace("\n", "")
+    assert "datanone" in text.replace("\n", "") and "jobs1" in text.replace("\n", "")
     from importlib.metadata import version
 
     assert f"scipy {version('scipy')}" in text  # the packages used, with their versions

@@ -1,13 +1,23 @@
 """``cinav reproduce``: run the thesis's experiments; write results.json, summary.md, index.html.
 
-While the chapters run, a :mod:`rich` progress bar (spinner, the chapter running, a bar over
-the chapters, elapsed time) sits under one ``ok``/``failed`` line per finished chapter. When
-stdout is not a terminal (a log file, a pipe, a test) the bar is not drawn; a ``running``
-line per chapter takes its place, so the log still says which chapter hung.
+While the chapters run, a :mod:`rich` progress bar (spinner, the chapters running, a bar
+over the chapters, elapsed time) sits under one ``ok``/``failed`` line per finished chapter.
+When stdout is not a terminal (a log file, a pipe, a test) the bar is not drawn; a
+``running`` line per chapter takes its place, so the log still says which chapter hung.
+
+The command resolves the data root (``--data``, else
+:func:`cinav.datasets.shared.default_data_dir`) and passes it down; nothing below it reads
+the environment. SIGTERM stops the run as Ctrl-C does: the running chapters unwind and the
+finished ones stay on disk.
 """
 
 from __future__ import annotations
 
+import os
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
@@ -45,8 +55,21 @@ def reproduce(
         Path | None,
         typer.Option(
             "--data",
-            help="Folder of the optional real data (holding places/gardens_point_walking); "
-            "default $CINAV_SHARED_DATA or ../shared/data.",
+            help="Folder of the optional real data (holding places/gardens_point_walking, "
+            "tof/...); default $CINAV_SHARED_DATA, else ../shared/data if it exists. "
+            "Recorded in results.json.",
+            file_okay=False,
+            dir_okay=True,
+        ),
+    ] = None,
+    jobs: Annotated[
+        int | None,
+        typer.Option(
+            "--jobs",
+            "-j",
+            min=1,
+            help="Chapters to run at once, each in its own process (default: the number of "
+            "CPU cores); 1 runs them one after another in this process.",
         ),
     ] = None,
     only: Annotated[
@@ -62,22 +85,31 @@ def reproduce(
 
     Exits 1 if any chapter failed; the others still run and are saved.
     """
+    from cinav.datasets.shared import default_data_dir
+    from cinav.errors import ConfigError
     from cinav.report.reproduce import run_reproduce
 
-    if data is not None:
-        import os
-
-        from cinav.errors import ConfigError
-
-        if not data.is_dir():
-            raise ConfigError(f"--data {data}: no such folder")
-        os.environ["CINAV_SHARED_DATA"] = str(data.resolve())  # read by cinav.datasets.shared
+    if data is None:
+        data = default_data_dir()
+    elif not data.is_dir():
+        raise ConfigError(f"--data {data}: no such folder")
     names = None
     if only:
         names = [name.strip() for item in only for name in item.split(",") if name.strip()]
     console = _console()
-    with _ChapterProgress(console, total=_count_selected(names)) as progress:
-        result = run_reproduce(out, seed=seed, quick=quick, only=names, progress=progress)
+    with (
+        _sigterm_unwinds(),
+        _ChapterProgress(console, total=_count_selected(names)) as progress,
+    ):
+        result = run_reproduce(
+            out,
+            seed=seed,
+            quick=quick,
+            data_dir=data,
+            jobs=jobs if jobs is not None else (os.cpu_count() or 1),
+            only=names,
+            progress=progress,
+        )
     _print_summary(console, result)
     if result.failed:
         typer.echo(
@@ -91,6 +123,32 @@ def reproduce(
 def register(app: typer.Typer) -> None:
     """Add ``reproduce`` to the ``cinav`` app."""
     app.command("reproduce")(reproduce)
+
+
+@contextmanager
+def _sigterm_unwinds() -> Iterator[None]:
+    """While the run lasts, SIGTERM raises ``SystemExit(143)`` instead of killing at once.
+
+    The exception unwinds :func:`~cinav.report.run_reproduce` as Ctrl-C does (workers are
+    stopped, temporary files removed, finished chapters kept); the default action would
+    leave the workers running and half-written temporary files behind. A handler that the
+    caller has already set (``cinav.cli.main`` may) is left as it is.
+    """
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL
+    ):
+        yield
+        return
+
+    def _exit(signum: int, frame: object) -> None:
+        raise SystemExit(128 + signum)
+
+    previous = signal.signal(signal.SIGTERM, _exit)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _console() -> Console:
@@ -141,6 +199,7 @@ class _ChapterProgress:
             transient=True,  # the bar goes when the run ends; the ok/failed lines stay
         )
         self.task: TaskID = self.progress.add_task("starting", total=total)
+        self.running: list[str] = []  # several at once with --jobs
 
     def __enter__(self) -> _ChapterProgress:
         return self
@@ -154,8 +213,9 @@ class _ChapterProgress:
 
         name = f"[bold]{escape(run.name)}[/bold]"
         if run.status == "running":
+            self.running.append(run.name)
             live = self.progress.live.is_started
-            self.progress.update(self.task, description=f"{name}: running", refresh=live)
+            self.progress.update(self.task, description=self._running_text(), refresh=live)
             if not self.console.is_terminal:
                 # No live display in a file or pipe (rich would only add blank lines there).
                 self.console.print(f"{name}: running ...")
@@ -167,13 +227,20 @@ class _ChapterProgress:
             self.console.print(f"{name}: [green]ok[/green] ({run.elapsed_s:.1f} s)")
         else:
             self.console.print(f"{name}: [red]failed[/red]: {escape(run.error or '')}")
+        if run.name in self.running:
+            self.running.remove(run.name)
         # redrawn now, not at the next tick: a chapter of milliseconds still shows on the bar
         self.progress.update(
             self.task,
             advance=1,
-            description=f"{name}: {run.status}",
+            description=self._running_text() if self.running else f"{name}: {run.status}",
             refresh=self.progress.live.is_started,
         )
+
+    def _running_text(self) -> str:
+        from rich.markup import escape
+
+        return ", ".join(f"[bold]{escape(n)}[/bold]" for n in self.running) + ": running"
 
 
 def _print_summary(console: Console, result: ReproduceResult) -> None:

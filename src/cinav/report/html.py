@@ -1,10 +1,10 @@
 """The readable page of ``cinav reproduce``: ``index.html`` from a :class:`ReproduceResult`.
 
 One self-contained page (inline CSS, no scripts, nothing fetched from the network): a header
-with the run (versions, seed, quick, start time, complete or not, failed chapters), a table of
-contents, then one section per chapter with its status, seconds, data note, its Markdown
-summary rendered to HTML, and its config. The figures stay beside each chapter's results
-(``<chapter>/<name>.png``) and the page links them there.
+with the run (versions, seed, quick, data root, jobs, start time, complete or not, failed
+chapters), a table of contents, then one section per chapter with its status, seconds, data
+note, its Markdown summary rendered to HTML, and its config. The figures stay beside each
+chapter's results (``<chapter>/<name>.png``) and the page links them there.
 
 Markdown is rendered by :mod:`markdown_it` in CommonMark mode with tables and with raw HTML
 off, so a chapter's text (or an error message) can never inject markup into the page.
@@ -16,16 +16,14 @@ import json
 import re
 from collections.abc import Iterator, Mapping
 from html import escape
-from typing import TYPE_CHECKING, Any
+from typing import Any
 from urllib.parse import quote
 
 from markdown_it import MarkdownIt
 from markdown_it.token import Token
 
 from cinav.io.atomic import to_jsonable
-
-if TYPE_CHECKING:
-    from cinav.report.reproduce import ChapterRun, ReproduceResult
+from cinav.report.chapter import ChapterRun, ReproduceResult
 
 __all__ = ["markdown_to_html", "render_index"]
 
@@ -113,7 +111,7 @@ def markdown_to_html(text: str, *, base: str = "", heading_level: int = 3) -> st
 
 
 def render_index(
-    result: ReproduceResult, *, versions: Mapping[str, str], finished: str | None
+    result: ReproduceResult, *, versions: Mapping[str, Any], finished: str | None
 ) -> str:
     """The whole ``index.html`` of a run, as a string.
 
@@ -121,7 +119,7 @@ def render_index(
     ----------
     result : ReproduceResult
         The run so far: chapters pending, running, ok or failed.
-    versions : mapping of str to str
+    versions : mapping
         ``cinav_version``, ``python_version``, ``numpy_version``, ``platform`` and
         ``packages`` (distribution name → version).
     finished : str or None
@@ -145,6 +143,8 @@ def render_index(
         ),
         ("seed", str(result.seed)),
         ("quick", "yes" if result.quick else "no"),
+        ("data", "none" if result.data_dir is None else str(result.data_dir)),
+        ("jobs", str(result.jobs)),
         ("started", result.timestamp),
         ("state", state),
         ("complete", "yes" if finished else "no"),

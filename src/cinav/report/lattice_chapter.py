@@ -1,7 +1,7 @@
 """``cinav reproduce`` chapter: lattice computing (thesis appendix A).
 
 The appendix has no table of its own; its claims are demonstrated here on generated data
-(and, where ``../shared/data`` is present, on the real GardensPoint walk):
+(and, where the data root holds it, on the real GardensPoint walk):
 
 * A.1 — perfect recall of stored patterns, W robust to erosive and M to dilative noise;
 * A.4 — EIHA's endmember count against α (thesis: α = 5 → 10–14, α = 6 → 7–9 endmembers
@@ -15,11 +15,12 @@ The appendix has no table of its own; its claims are demonstrated here on genera
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from cinav.datasets.shared import shared_data
+from cinav.datasets.shared import data_path
 from cinav.lattice import (
     EIHA,
     METHODS,
@@ -198,10 +199,11 @@ def _online_section(rng: np.random.Generator, quick: bool) -> dict[str, Any]:
     return {"data": f"random-walk feature stream, {n} × {d}", "rows": rows}
 
 
-def _real_walk_section(quick: bool) -> dict[str, Any]:
-    walk = shared_data("places", "gardens_point_walking", "day_left")
+def _real_walk_section(quick: bool, data_dir: Path | None) -> dict[str, Any]:
+    walk = data_path(data_dir, "places", "gardens_point_walking", "day_left")
     if walk is None or not any(walk.glob("*.jpg")):
-        return {"skipped": "GardensPoint day_left not found under ../shared/data (optional)"}
+        where = f"under {data_dir}" if data_dir is not None else "(no data folder given)"
+        return {"skipped": f"GardensPoint day_left not found {where} (optional)"}
     from PIL import Image
     from sklearn.decomposition import PCA
 
@@ -356,7 +358,9 @@ def _summary(res: dict[str, Any]) -> str:
     return "\n".join(out)
 
 
-def run_lattice_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResult:
+def run_lattice_chapter(
+    *, seed: int = 0, quick: bool = False, data_dir: Path | None = None
+) -> ChapterResult:
     """Run the appendix-A demonstrations; see the module docstring.
 
     Parameters
@@ -365,12 +369,15 @@ def run_lattice_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResult:
         Seeds every generated data set (each section draws from its own child stream).
     quick : bool
         Smaller data and fewer seeds (seconds instead of about a minute).
+    data_dir : path-like, optional
+        Root of the optional real data; the GardensPoint section runs when it holds
+        ``places/gardens_point_walking/day_left`` and is skipped otherwise (or when None).
     """
     streams = np.random.default_rng(seed).spawn(5)
     results = {
         "recall": _recall_section(streams[0], quick),
         "eiha": _eiha_section(streams[1], quick),
-        "real_walk": _real_walk_section(quick),
+        "real_walk": _real_walk_section(quick, data_dir),
         "unmixing": _unmixing_section(streams[2], quick),
         "laam": _laam_section(streams[3], quick),
         "online": _online_section(streams[4], quick),

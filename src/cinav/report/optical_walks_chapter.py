@@ -3,18 +3,19 @@
 The thesis's recorded walks are not available; :mod:`cinav.simulate` renders the five walks
 of D.3. This chapter runs the realism check (:mod:`cinav.places.realism`) on every walk —
 travel 1 as the map, the others as queries, raw pixels + 1-NN, PCA + 3-NN and DCT + 1-NN —
-beside the same baselines on the real GardensPoint traversals when ``../shared/data`` is
-present. The thesis's own recognition rates on its walks (table 2.7: DCT features and
+beside the same baselines on the real GardensPoint traversals when the data root holds
+them. The thesis's own recognition rates on its walks (table 2.7: DCT features and
 on-line EIHA landmarks, a different method) are shown for scale.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from cinav.datasets.shared import shared_data
+from cinav.datasets.shared import data_path
 from cinav.places.baselines import BASELINES
 from cinav.places.realism import WalkCheck, check_simulated_walk, gardens_point_reference
 from cinav.report.chapter import ChapterResult
@@ -47,23 +48,28 @@ def _row(check: WalkCheck, walk: int | None) -> dict[str, Any]:
     return row
 
 
-def run_optical_walks_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResult:
+def run_optical_walks_chapter(
+    *, seed: int = 0, quick: bool = False, data_dir: Path | None = None
+) -> ChapterResult:
     """Simulate the five walks and run the baseline check; see the module docstring.
 
-    ``quick``: walks 1 and 4 only, 3 travels, every 4th frame.
+    ``quick``: walks 1 and 4 only, 3 travels, every 4th frame. ``data_dir``: root of the
+    optional real data; the GardensPoint reference runs when it holds
+    ``places/gardens_point_walking/day_left``.
     """
     walks = (1, 4) if quick else (1, 2, 3, 4, 5)
     travels, step = (3, 4) if quick else (6, 1)
     checks = {w: check_simulated_walk(w, seed=seed, travels=travels, step=step) for w in walks}
     results: dict[str, Any] = {f"walk_{w:02d}": c.as_dict() for w, c in checks.items()}
     rows = [_row(c, w) for w, c in checks.items()]
-    gp = shared_data("places", "gardens_point_walking")
+    gp = data_path(data_dir, "places", "gardens_point_walking")
     if gp is not None and (gp / "day_left").is_dir():
         ref = gardens_point_reference(gp)
         results["gardens_point"] = ref.as_dict()
         rows.append(_row(ref, None))
     else:
-        results["gardens_point"] = {"skipped": "GardensPoint not found under ../shared/data"}
+        where = f"under {data_dir}" if data_dir is not None else "(no data folder given)"
+        results["gardens_point"] = {"skipped": f"GardensPoint not found {where}"}
     cols = [("walk", "data"), ("lighting", "lighting"), ("places", "places")]
     for name, _, _ in BASELINES:
         cols += [(f"{name} mean", f"{name} (mean)"), (f"{name} min", "min")]

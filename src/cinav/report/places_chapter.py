@@ -3,9 +3,9 @@
 On simulated walks (written in the thesis's format to a temporary folder and read back):
 the dual-LHAM protocol of 2.3, tables 2.1–2.6 of 2.4 (convex coordinates, PCA, LAAM
 endmembers) and tables 2.7–2.8 of 2.5 (on-line EIHA landmarks, voting filter), each beside
-the thesis's numbers. With GardensPoint under ``../shared/data`` (or
-``$CINAV_SHARED_DATA``): recall@1 within ±2 frames of every method, with and without
-filters, for day_left→day_right and day_right→night_right.
+the thesis's numbers. With GardensPoint under the data root (``data_dir``): recall@1 within
+±2 frames of every method, with and without filters, for day_left→day_right and
+day_right→night_right.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from cinav.datasets.shared import shared_data
+from cinav.datasets.shared import data_path
 from cinav.report.chapter import ChapterResult
 from cinav.report.markdown import table
 
@@ -128,10 +128,11 @@ def _online_only(walk_no: int, folder: Path, seed: int) -> dict[str, Any]:
     return res.as_dict()
 
 
-def _gardens_point(quick: bool) -> dict[str, Any]:
-    root = shared_data("places", "gardens_point_walking")
+def _gardens_point(quick: bool, data_dir: Path | None) -> dict[str, Any]:
+    root = data_path(data_dir, "places", "gardens_point_walking")
     if root is None or not (root / "day_left").is_dir():
-        return {"skipped": "GardensPoint not found under ../shared/data (optional)"}
+        where = f"under {data_dir}" if data_dir is not None else "(no data folder given)"
+        return {"skipped": f"GardensPoint not found {where} (optional)"}
     from cinav.datasets.image_sequence import read_traversals
     from cinav.places.evaluate import evaluate_traversals
 
@@ -149,11 +150,15 @@ def _gardens_point(quick: bool) -> dict[str, Any]:
     return {"root": str(root), "tolerance": 2, "rows": rows}
 
 
-def run_places_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResult:
+def run_places_chapter(
+    *, seed: int = 0, quick: bool = False, data_dir: Path | None = None
+) -> ChapterResult:
     """Run the chapter-2 experiments; see the module docstring.
 
     ``quick``: walk 1 only, 3 travels of 150 frames, 3 EIHA runs, five GardensPoint methods.
     Full: walks 1 and 4 (constant and changing light), six full travels, 10 EIHA runs.
+    ``data_dir``: root of the optional real data; the GardensPoint rows run when it holds
+    ``places/gardens_point_walking/day_left``.
     """
     walks = (1,) if quick else (1, 4)
     results: dict[str, Any] = {}
@@ -227,7 +232,7 @@ def run_places_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResult:
                 ),
                 "",
             ]
-    gp = _gardens_point(quick)
+    gp = _gardens_point(quick, data_dir)
     results["gardens_point"] = gp
     if "skipped" in gp:
         md += ["### GardensPoint", f"Skipped: {gp['skipped']}.", ""]

@@ -3,7 +3,8 @@
 Layout of the output folder::
 
     out_dir/
-      results.json          the run (versions, seed, quick, timestamp) and every chapter
+      results.json          the run (versions, seed, quick, data root, jobs, timestamp) and
+                            every chapter
       summary.md            the run parameters, then each chapter's Markdown section
       index.html            the same as one self-contained page: tables, figures, configs
       <chapter>/results.json
@@ -13,19 +14,32 @@ Layout of the output folder::
 Every file is rewritten atomically after each chapter (:mod:`cinav.io.atomic`), so a run
 that dies in chapter 3 keeps chapters 1–2 complete on disk, and the top-level files say
 which chapter was running. A chapter that raises is recorded as failed and the run goes on.
+
+With ``jobs > 1`` the chapters run at the same time, each in a fresh worker process of its
+own (``spawn``: nothing is inherited from the parent's threads, numba's included), longest
+first (:data:`LONGEST_FIRST`); the worker writes its chapter's folder, the parent the
+top-level files, each as soon as a chapter finishes. The records keep the registry's order.
 """
 
 from __future__ import annotations
 
 import importlib
+import inspect
 import json
+import multiprocessing
+import pickle
 import platform
 import re
+import signal
 import time
 import traceback
-from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, fields
 from datetime import datetime, timezone
+from multiprocessing.connection import Connection
+from multiprocessing.connection import wait as wait_for_any
+from multiprocessing.process import BaseProcess
+from os import PathLike
 from pathlib import Path
 from typing import Any
 
@@ -33,13 +47,14 @@ import numpy as np
 
 from cinav.errors import ConfigError
 from cinav.io.atomic import atomic_write_bytes, atomic_write_json, atomic_write_text, to_jsonable
-from cinav.report.chapter import ChapterResult
+from cinav.report.chapter import ChapterResult, ChapterRun, ReproduceResult
 from cinav.report.html import render_index
 
-__all__ = ["CHAPTERS", "ChapterFunction", "ChapterRun", "ReproduceResult", "run_reproduce"]
+__all__ = ["CHAPTERS", "LONGEST_FIRST", "ChapterFunction", "run_reproduce"]
 
 ChapterFunction = Callable[..., ChapterResult]
-"""A chapter: called as ``fn(seed=seed, quick=quick)``, returns a :class:`ChapterResult`."""
+"""A chapter: called as ``fn(seed=seed, quick=quick, data_dir=data_dir)``, returns a
+:class:`ChapterResult` (``data_dir`` only if its signature takes it)."""
 
 CHAPTERS: dict[str, str] = {
     "lattice": "cinav.report.lattice_chapter:run_lattice_chapter",
@@ -54,98 +69,25 @@ Imported only when the chapter runs, so that a chapter's heavy dependencies cost
 the others (and an import error fails that chapter alone).
 """
 
+LONGEST_FIRST: tuple[str, ...] = ("egomotion", "places", "optical-walks", "hose", "lattice")
+"""The order in which ``jobs > 1`` starts the chapters: the longest first, so that the run
+does not end waiting on one long chapter started last. Chapters not named here start after
+these, in registry order."""
+
+#: Seconds a worker gets to clean up (its temporary folders) after SIGTERM before SIGKILL.
+STOP_GRACE_S = 30.0
+
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
-@dataclass
-class ChapterRun:
-    """What happened to one chapter in a run.
-
-    Attributes
-    ----------
-    name : str
-        The registry name, also the chapter's folder under the output directory.
-    status : {"pending", "running", "ok", "failed"}
-    title : str
-        The chapter's title (its name until the chapter has returned).
-    elapsed_s : float or None
-        Wall-clock seconds, once finished.
-    result : ChapterResult or None
-        The chapter's return value, if it succeeded.
-    error_type, error_message : str or None
-        The exception's class name and message, if it failed.
-    traceback : str or None
-        The formatted traceback, if it failed (saved in the chapter's ``results.json``).
-    folder : pathlib.Path or None
-        ``out_dir / name``, once the chapter's files are written.
-    """
-
-    name: str
-    status: str = "pending"
-    title: str = ""
-    elapsed_s: float | None = None
-    result: ChapterResult | None = None
-    error_type: str | None = None
-    error_message: str | None = None
-    traceback: str | None = None
-    folder: Path | None = None
-
-    def __post_init__(self) -> None:
-        if not self.title:
-            self.title = self.name
-
-    @property
-    def error(self) -> str | None:
-        """``"Type: message"``, or ``None`` if the chapter did not fail."""
-        if self.error_type is None:
-            return None
-        return f"{self.error_type}: {self.error_message}" if self.error_message else self.error_type
-
-
-@dataclass
-class ReproduceResult:
-    """The outcome of :func:`run_reproduce`.
-
-    Attributes
-    ----------
-    out_dir : pathlib.Path
-    seed : int
-    quick : bool
-    timestamp : str
-        Start of the run, UTC, ISO 8601.
-    chapters : dict of str to ChapterRun
-        In the order they ran.
-    results_path, summary_path, index_path : pathlib.Path
-        The top-level ``results.json``, ``summary.md`` and ``index.html``.
-    """
+@dataclass(frozen=True)
+class _RunParams:
+    """What every chapter of a run is given, and where its folder goes."""
 
     out_dir: Path
     seed: int
     quick: bool
-    timestamp: str
-    chapters: dict[str, ChapterRun] = field(default_factory=dict)
-
-    @property
-    def results_path(self) -> Path:
-        return self.out_dir / "results.json"
-
-    @property
-    def summary_path(self) -> Path:
-        return self.out_dir / "summary.md"
-
-    @property
-    def index_path(self) -> Path:
-        return self.out_dir / "index.html"
-
-    @property
-    def failed(self) -> list[str]:
-        """Names of the chapters that raised."""
-        return [name for name, run in self.chapters.items() if run.status == "failed"]
-
-    @property
-    def ok(self) -> bool:
-        """True when every chapter ran and none failed."""
-        return all(run.status == "ok" for run in self.chapters.values())
+    data_dir: Path | None
 
 
 def run_reproduce(
@@ -153,6 +95,8 @@ def run_reproduce(
     *,
     seed: int = 0,
     quick: bool = False,
+    data_dir: str | PathLike[str] | None = None,
+    jobs: int = 1,
     only: Iterable[str] | None = None,
     chapters: Mapping[str, str | ChapterFunction] | None = None,
     progress: Callable[[ChapterRun], None] | None = None,
@@ -167,11 +111,21 @@ def run_reproduce(
         Passed to every chapter; the same seed gives the same numbers.
     quick : bool, default False
         Passed to every chapter: smaller sizes for a run of seconds (smoke tests, CI).
+    data_dir : str or path-like, optional
+        Root of the optional real data (``places/gardens_point_walking``, ``tof/...``),
+        passed to every chapter whose signature takes ``data_dir``; ``None`` leaves the
+        real-data rows out. Nothing here or in the chapters reads the environment: the
+        command line resolves the default (:func:`cinav.datasets.shared.default_data_dir`).
+    jobs : int, default 1
+        How many chapters run at once. 1 runs them one after another in this process;
+        more runs each chapter in a worker process of its own (at most one per chapter).
     only : iterable of str, optional
         Names of the chapters to run (in registry order); all of them if omitted.
     chapters : mapping of str to str or callable, optional
         The registry to use instead of :data:`CHAPTERS`: values are ``"module:function"``
-        strings or the chapter functions themselves (tests inject fakes this way).
+        strings or the chapter functions themselves (tests inject fakes this way). With
+        ``jobs > 1`` a function must be importable by a fresh process (defined at the top
+        of a module, not inside a function or ``__main__``).
     progress : callable, optional
         Called with the chapter's :class:`ChapterRun` when it starts and when it ends.
 
@@ -183,8 +137,9 @@ def run_reproduce(
     Raises
     ------
     cinav.ConfigError
-        If ``only`` names an unknown chapter, ``seed`` is not a non-negative integer, or
-        ``out_dir`` cannot be created.
+        If ``only`` names an unknown chapter, ``seed`` is not a non-negative integer,
+        ``jobs`` is not a positive integer, ``data_dir`` is not a folder, a chapter function
+        cannot be sent to a worker process, or ``out_dir`` cannot be created.
 
     Notes
     -----
@@ -193,38 +148,218 @@ def run_reproduce(
     ``results.json``, ``summary.md`` and ``index.html`` — all atomically. A chapter that
     raises an :class:`Exception`, returns something other than a :class:`ChapterResult`, or
     returns results that cannot be written as JSON is recorded as failed; the others still
-    run.
+    run. So is a chapter whose worker process dies (killed, out of memory).
+
+    On an exception that is not an :class:`Exception` (``KeyboardInterrupt``, or the
+    ``SystemExit`` that ``cinav reproduce`` raises on SIGTERM) the run stops: running
+    workers get SIGTERM, on which they unwind (removing their temporary files and folders)
+    and exit; the finished chapters stay on disk, and the top-level files say which
+    chapters were running.
     """
     registry = CHAPTERS if chapters is None else chapters
     selected = _select(registry, only)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ConfigError(f"reproduce: seed must be a non-negative integer, got {seed!r}")
-    seed = int(seed)
-    quick = bool(quick)
-    out = Path(out_dir)
-    _make_folder(out)
+    if isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer)) or jobs < 1:
+        raise ConfigError(f"reproduce: jobs must be a positive integer, got {jobs!r}")
+    jobs = min(int(jobs), len(selected))
+    if jobs > 1:
+        _check_sendable(registry, selected)
+    params = _RunParams(
+        out_dir=Path(out_dir), seed=int(seed), quick=bool(quick), data_dir=_data_root(data_dir)
+    )
+    _make_folder(params.out_dir)
 
     result = ReproduceResult(
-        out_dir=out,
-        seed=seed,
-        quick=quick,
+        out_dir=params.out_dir,
+        seed=params.seed,
+        quick=params.quick,
         timestamp=datetime.now(timezone.utc).isoformat(timespec="seconds"),
         chapters={name: ChapterRun(name) for name in selected},
+        data_dir=params.data_dir,
+        jobs=jobs,
     )
     _write_top(result, finished=None)
-    for name in selected:
-        run = result.chapters[name]
-        run.status = "running"
-        _write_top(result, finished=None)
-        if progress is not None:
-            progress(run)
-        _run_chapter(run, registry[name], seed=seed, quick=quick)
-        _write_chapter(out, run, seed=seed, quick=quick)
-        _write_top(result, finished=None)
-        if progress is not None:
-            progress(run)
+    if jobs == 1:
+        _run_in_turn(result, registry, params, progress)
+    else:
+        _run_in_workers(result, registry, params, progress)
     _write_top(result, finished=datetime.now(timezone.utc).isoformat(timespec="seconds"))
     return result
+
+
+def _run_in_turn(
+    result: ReproduceResult,
+    registry: Mapping[str, str | ChapterFunction],
+    params: _RunParams,
+    progress: Callable[[ChapterRun], None] | None,
+) -> None:
+    for name, run in result.chapters.items():
+        _started(result, run, progress)
+        _run_chapter(run, registry[name], params)
+        _write_chapter(params, run)
+        _finished(result, run, progress)
+
+
+def _run_in_workers(
+    result: ReproduceResult,
+    registry: Mapping[str, str | ChapterFunction],
+    params: _RunParams,
+    progress: Callable[[ChapterRun], None] | None,
+) -> None:
+    context = multiprocessing.get_context("spawn")
+    waiting = _schedule(list(result.chapters))
+    running: dict[str, tuple[BaseProcess, Connection]] = {}
+    try:
+        while waiting or running:
+            while waiting and len(running) < result.jobs:
+                name = waiting.pop(0)
+                _started(result, result.chapters[name], progress)
+                receiver, sender = context.Pipe(duplex=False)
+                worker: BaseProcess = context.Process(
+                    target=_worker,
+                    args=(sender, name, registry[name], params),
+                    name=f"cinav-reproduce-{name}",
+                )
+                worker.start()
+                sender.close()  # the worker holds the other end; EOF here means it is gone
+                running[name] = (worker, receiver)
+            ready = wait_for_any([conn for _, conn in running.values()])
+            for name in [n for n, (_, conn) in running.items() if conn in ready]:
+                done, conn = running.pop(name)
+                message = _receive(conn)
+                conn.close()
+                done.join()
+                run = result.chapters[name]
+                _take_message(run, message, done.exitcode, params)
+                _finished(result, run, progress)
+    except BaseException:
+        _stop([process for process, _ in running.values()])
+        raise
+
+
+def _started(
+    result: ReproduceResult, run: ChapterRun, progress: Callable[[ChapterRun], None] | None
+) -> None:
+    run.status = "running"
+    _write_top(result, finished=None)
+    if progress is not None:
+        progress(run)
+
+
+def _finished(
+    result: ReproduceResult, run: ChapterRun, progress: Callable[[ChapterRun], None] | None
+) -> None:
+    _write_top(result, finished=None)
+    if progress is not None:
+        progress(run)
+
+
+def _schedule(names: Sequence[str]) -> list[str]:
+    rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
+    return sorted(names, key=lambda name: rank.get(name, len(rank)))  # stable: ties keep order
+
+
+def _worker(conn: Connection, name: str, spec: str | ChapterFunction, params: _RunParams) -> None:
+    """One chapter in a worker process: run it, write its folder, send its record back.
+
+    Ctrl-C reaches the whole process group; the parent alone handles it and sends SIGTERM,
+    which unwinds the chapter here (``with`` blocks and atomic writes clean up) and exits.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
+    try:
+        run = ChapterRun(name, status="running")
+        _run_chapter(run, spec, params)
+        try:
+            _write_chapter(params, run)
+        except Exception as exc:
+            # As in a run without workers, a failure to write the results stops the run.
+            conn.send(("raised", exc))
+        else:
+            conn.send(("done", run))
+    finally:
+        conn.close()
+
+
+def _exit_on_sigterm(signum: int, frame: object) -> None:
+    raise SystemExit(128 + signum)
+
+
+def _receive(conn: Connection) -> tuple[Any, ...] | None:
+    try:
+        return conn.recv()
+    except EOFError:
+        return None  # the worker died before sending anything
+    except Exception as exc:
+        return ("unreadable", exc)
+
+
+def _take_message(
+    run: ChapterRun, message: tuple[Any, ...] | None, exitcode: int | None, params: _RunParams
+) -> None:
+    """Copy a worker's record into ``run`` (in place: callers may hold it)."""
+    if message is not None and message[0] == "done":
+        done: ChapterRun = message[1]
+        for f in fields(ChapterRun):
+            setattr(run, f.name, getattr(done, f.name))
+        return
+    if message is not None and message[0] == "raised":
+        raise message[1]
+    run.status = "failed"
+    if message is None:
+        if exitcode is not None and exitcode < 0:
+            how = f"was killed by signal {-exitcode}"
+        else:
+            how = f"exited with code {exitcode}"
+        run.error_type = "WorkerDied"
+        run.error_message = (
+            f"the worker process of chapter {run.name!r} {how} before it returned "
+            "(its stderr may say why)"
+        )
+    else:
+        exc = message[1]
+        run.error_type = type(exc).__name__
+        run.error_message = f"the record of chapter {run.name!r} could not be read back: {exc}"
+    _write_chapter(params, run)
+
+
+def _stop(processes: Sequence[BaseProcess]) -> None:
+    """SIGTERM to every live worker, a grace period to unwind, then SIGKILL."""
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    deadline = time.monotonic() + STOP_GRACE_S
+    for process in processes:
+        process.join(max(0.0, deadline - time.monotonic()))
+        if process.is_alive():
+            process.kill()
+            process.join()
+
+
+def _check_sendable(registry: Mapping[str, str | ChapterFunction], names: Sequence[str]) -> None:
+    for name in names:
+        spec = registry[name]
+        if isinstance(spec, str):
+            continue
+        try:
+            pickle.dumps(spec)
+        except Exception as exc:
+            raise ConfigError(
+                f"reproduce: chapter {name!r} cannot be sent to a worker process ({exc}); "
+                "give it as 'module:function' or a function defined at the top of a module, "
+                "or run with jobs=1"
+            ) from exc
+
+
+def _data_root(data_dir: str | PathLike[str] | None) -> Path | None:
+    if data_dir is None:
+        return None
+    root = Path(data_dir)
+    if not root.is_dir():
+        raise ConfigError(f"reproduce: data folder {root}: no such folder")
+    # Absolute, so that the record says where the data were whatever the working directory.
+    return root.resolve()
 
 
 def _select(registry: Mapping[str, Any], only: Iterable[str] | None) -> list[str]:
@@ -273,10 +408,30 @@ def _resolve(spec: str | ChapterFunction) -> ChapterFunction:
     return getattr(importlib.import_module(module_name), attr)
 
 
-def _run_chapter(run: ChapterRun, spec: str | ChapterFunction, *, seed: int, quick: bool) -> None:
+def _call_chapter(fn: ChapterFunction, params: _RunParams) -> Any:
+    kwargs: dict[str, Any] = {"seed": params.seed, "quick": params.quick}
+    if _takes_data_dir(fn):
+        kwargs["data_dir"] = params.data_dir
+    return fn(**kwargs)
+
+
+def _takes_data_dir(fn: ChapterFunction) -> bool:
+    """Whether ``fn`` accepts ``data_dir=`` (chapters written before it existed do not)."""
+    try:
+        parameters = inspect.signature(fn).parameters.values()
+    except (TypeError, ValueError):
+        return False
+    return any(
+        p.kind is p.VAR_KEYWORD
+        or (p.name == "data_dir" and p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD))
+        for p in parameters
+    )
+
+
+def _run_chapter(run: ChapterRun, spec: str | ChapterFunction, params: _RunParams) -> None:
     start = time.perf_counter()
     try:
-        out = _resolve(spec)(seed=seed, quick=quick)
+        out = _call_chapter(_resolve(spec), params)
         if not isinstance(out, ChapterResult):
             raise TypeError(
                 f"chapter {run.name!r} returned {type(out).__name__}, expected ChapterResult"
@@ -356,10 +511,17 @@ def _chapter_entry(run: ChapterRun) -> dict[str, Any]:
     return entry
 
 
-def _write_chapter(out: Path, run: ChapterRun, *, seed: int, quick: bool) -> None:
-    folder = out / run.name
+def _write_chapter(params: _RunParams, run: ChapterRun) -> None:
+    folder = params.out_dir / run.name
     _make_folder(folder)
-    doc = {"name": run.name, "seed": seed, "quick": quick, **_chapter_entry(run), **_versions()}
+    doc = {
+        "name": run.name,
+        "seed": params.seed,
+        "quick": params.quick,
+        "data_dir": _data_text(params.data_dir),
+        **_chapter_entry(run),
+        **_versions(),
+    }
     if run.traceback is not None:
         doc["error"]["traceback"] = run.traceback
     figures = run.result.figures if run.result is not None else {}
@@ -377,6 +539,8 @@ def _write_top(result: ReproduceResult, *, finished: str | None) -> None:
         **_versions(),
         "seed": result.seed,
         "quick": result.quick,
+        "data_dir": _data_text(result.data_dir),
+        "jobs": result.jobs,
         "timestamp": result.timestamp,
         "finished": finished,
         "complete": finished is not None,
@@ -390,6 +554,10 @@ def _write_top(result: ReproduceResult, *, finished: str | None) -> None:
     )
 
 
+def _data_text(data_dir: Path | None) -> str | None:
+    return None if data_dir is None else str(data_dir)
+
+
 def _top_md(result: ReproduceResult, finished: str | None) -> str:
     v = _versions()
     state = "finished " + finished if finished else "in progress"
@@ -401,6 +569,8 @@ def _top_md(result: ReproduceResult, finished: str | None) -> str:
         f"- cinav {v['cinav_version']}, Python {v['python_version']}, numpy {v['numpy_version']}",
         f"- seed: {result.seed}",
         f"- quick: {'yes' if result.quick else 'no'}",
+        f"- data: {_data_text(result.data_dir) or 'none (real-data rows left out)'}",
+        f"- jobs: {result.jobs}",
         f"- started: {result.timestamp} ({state})",
         f"- chapters: {', '.join(result.chapters) or '(none)'}",
         "",
