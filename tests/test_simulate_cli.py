@@ -18,7 +18,8 @@ from cinav.cli import main
         (["--walk", "9"], "cinav: error: walk must be 1..5 (thesis appendix D.3), got 9"),
         (["--walk", "2", "--travels", "7"], "cinav: error: travels must be 1..6, got 7"),
         (["--walk", "2", "--travels", "0"], "cinav: error: travels must be 1..6, got 0"),
-        (["--walk", "2", "--seed", "-1"], "cinav: error: --seed must be ≥ 0, got -1"),
+        (["--walk", "2", "--seed", "-1"], "cinav: error: seed must be ≥ 0, got -1"),
+        (["--walk", "2", "--max-frames", "0"], "cinav: error: max_frames must be ≥ 1, got 0"),
     ],
 )
 def test_bad_options_are_one_line_and_exit_1(tmp_path, capsys, args, message):

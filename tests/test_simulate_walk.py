@@ -13,6 +13,7 @@ from cinav.simulate.optical_walk import (
     WALKS,
     OdometryModel,
     OpticalWalkConfig,
+    WalkSpec,
     simulate_travel,
     simulate_walk,
 )
@@ -178,3 +179,37 @@ def test_walk_positions_put_travels_in_the_plan_frame(tmp_path):
         assert np.abs(walk.positions(i, "odometry") - plan).max() > 0.1  # odometry drifts
     (tmp_path / "w" / "walk.json").unlink()
     np.testing.assert_allclose(walk.positions(0)[0], [0.0, 0.0])  # start frames taken as one
+
+
+def test_simulator_configs_round_trip_and_are_checked():
+    from cinav.simulate.render import Camera, Lighting
+
+    cfg = OpticalWalkConfig(
+        camera=Camera(width=320, height=120, forward_m=0.0),
+        odometry=OdometryModel(wheelbase_error_sd=0.0),
+        corner_radius_m=[0.4, 0.6],
+        blur=False,
+    )
+    assert cfg.corner_radius_m == (0.4, 0.6)
+    d = cfg.to_dict()
+    assert d["camera"]["width"] == 320 and d["corner_radius_m"] == [0.4, 0.6]
+    assert OpticalWalkConfig.from_dict(d) == cfg
+    assert OpticalWalkConfig.from_dict(json.loads(json.dumps(d))) == cfg
+    assert OpticalWalkConfig.from_dict(OpticalWalkConfig().to_dict()) == OpticalWalkConfig()
+    sunny = Lighting(sun_intensity=2.0, sun_elevation_deg=20.0, blur=False)
+    assert Lighting.from_dict(sunny.to_dict()) == sunny
+    for spec in WALKS.values():
+        assert WalkSpec.from_dict(spec.to_dict()) == spec
+    for bad in (
+        {"odometry": {"wheel_noise": -0.1}},
+        {"camera": {"width": 1}},
+        {"lateral_wavelength_m": [4.0]},
+        {"building_seed": -1},
+        {"blur": "yes"},
+    ):
+        with pytest.raises(ConfigError):
+            OpticalWalkConfig.from_dict(bad)
+    with pytest.raises(ConfigError):
+        Lighting(facing_min=1.5)
+    with pytest.raises(ConfigError):
+        WalkSpec(1, "x", 3, 35.0, 2, (800, 750), (0.048, 0.053), False, "")

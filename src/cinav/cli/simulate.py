@@ -47,13 +47,9 @@ def optical_walk(
     Each travel folder holds imagen_0001.bmp … (628×242, 8-bit grey), posiciones.txt (the
     odometry) and poses_true.txt (the exact poses), both in the travel's start frame.
     """
-    from cinav.errors import ConfigError
     from cinav.simulate.optical_walk import simulate_walk
 
-    if seed < 0:
-        raise ConfigError(f"--seed must be ≥ 0, got {seed}")
-    if max_frames is not None and max_frames < 1:
-        raise ConfigError(f"--max-frames must be ≥ 1, got {max_frames}")
+    # simulate_walk checks its arguments before it writes anything
     result = simulate_walk(
         walk,
         out,

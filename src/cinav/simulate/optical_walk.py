@@ -46,11 +46,13 @@ import math
 import os
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from cinav._checks import check_int, check_positive
+from cinav.config import Config
 from cinav.errors import ConfigError, DatasetError, InputError
 from cinav.geometry import to_start_frame as _to_start_frame
 from cinav.simulate import _kernels as K
@@ -73,14 +75,29 @@ __all__ = [
 MAX_TRAVELS = 6
 
 
+def _check_range(name: str, pair: object, *, integer: bool = False) -> tuple:
+    """A ``(lo, hi)`` pair with ``0 < lo ≤ hi``, as a tuple."""
+    if isinstance(pair, (str, bytes)) or not hasattr(pair, "__len__") or len(pair) != 2:
+        raise ConfigError(f"{name}: expected a pair (lo, hi), got {pair!r}")
+    if integer:
+        lo, hi = (check_int(f"{name}[{i}]", v, low=1) for i, v in enumerate(pair))
+    else:
+        lo, hi = (check_positive(f"{name}[{i}]", v) for i, v in enumerate(pair))
+    if not 0 < lo <= hi:
+        raise ConfigError(f"{name} must be 0 < lo ≤ hi, got {tuple(pair)}")
+    return tuple(pair)
+
+
 @dataclass(frozen=True)
-class WalkSpec:
-    """One walk of thesis appendix D.3 and how we simulate it.
+class WalkSpec(Config):
+    """One walk of thesis appendix D.3 and how we simulate it (frozen, checked).
 
     Attributes
     ----------
     number : int
+        The walk's number, 1–5 (01–05 of D.3).
     name : str
+        D.3's name of the walk (the places it passes).
     floor : int
         Floor of the building (3: walks 01–03; 1: walks 04–05).
     thesis_length_m : float
@@ -108,8 +125,18 @@ class WalkSpec:
     natural_light: bool
     lighting: str
 
+    def __post_init__(self) -> None:
+        check_int("WalkSpec.number", self.number, low=1)
+        check_int("WalkSpec.floor", self.floor)
+        check_positive("WalkSpec.thesis_length_m", self.thesis_length_m, allow_zero=False)
+        check_int("WalkSpec.thesis_turns", self.thesis_turns)
+        frames = _check_range("WalkSpec.thesis_frames", self.thesis_frames, integer=True)
+        object.__setattr__(self, "thesis_frames", frames)
+        object.__setattr__(self, "spacing_m", _check_range("WalkSpec.spacing_m", self.spacing_m))
+
     def as_dict(self) -> dict:
-        return asdict(self)
+        """Same as :meth:`to_dict` (what ``walk.json`` records as ``thesis``)."""
+        return self.to_dict()
 
 
 WALKS: dict[int, WalkSpec] = {
@@ -128,8 +155,10 @@ WALKS: dict[int, WalkSpec] = {
 
 
 @dataclass(frozen=True)
-class OdometryModel:
-    """Errors of the Pioneer 2's wheel odometry (per travel, systematic, and per increment).
+class OdometryModel(Config):
+    """Errors of the Pioneer 2's wheel odometry (per travel, systematic, per increment).
+
+    Frozen and checked (every error ≥ 0, the wheelbase > 0).
 
     Attributes
     ----------
@@ -156,15 +185,31 @@ class OdometryModel:
     wheel_noise: float = 0.002
     turn_slip: float = 0.05
 
+    def __post_init__(self) -> None:
+        check_positive("OdometryModel.wheelbase_m", self.wheelbase_m, allow_zero=False)
+        for name in (
+            "wheelbase_error_sd",
+            "wheel_ratio_error_sd",
+            "scale_error_sd",
+            "wheel_noise",
+            "turn_slip",
+        ):
+            check_positive(f"OdometryModel.{name}", getattr(self, name))
+
 
 @dataclass(frozen=True)
-class OpticalWalkConfig:
+class OpticalWalkConfig(Config):
     """Parameters of the simulated travels; saved in ``walk.json`` so a run can be repeated.
+
+    Frozen and checked; :meth:`to_dict` / :meth:`from_dict` round-trip it, nested
+    :class:`~cinav.simulate.render.Camera` and :class:`OdometryModel` included.
 
     Attributes
     ----------
     camera : Camera
+        The robot's camera (628 × 242 images, D.2.1).
     odometry : OdometryModel
+        Errors of the wheel odometry.
     building_seed : int
         Seed of the building's textures (the same building for every walk seed).
     lateral_sd_m : float
@@ -192,17 +237,22 @@ class OpticalWalkConfig:
     blur: bool = True
 
     def __post_init__(self) -> None:
-        if self.lateral_sd_m < 0 or self.vertex_jitter_m < 0:
-            raise ConfigError("lateral_sd_m and vertex_jitter_m must be ≥ 0")
-        lo, hi = self.corner_radius_m
-        if not 0 < lo <= hi:
-            raise ConfigError(f"corner_radius_m must be 0 < lo ≤ hi, got {self.corner_radius_m}")
-        lo, hi = self.lateral_wavelength_m
-        if not 0 < lo <= hi:
-            raise ConfigError(f"lateral_wavelength_m must be 0 < lo ≤ hi, got {(lo, hi)}")
+        name = "OpticalWalkConfig"
+        for key, cls in (("camera", Camera), ("odometry", OdometryModel)):
+            if not isinstance(getattr(self, key), cls):
+                raise ConfigError(f"{name}.{key}: expected a {cls.__name__}")
+        check_int(f"{name}.building_seed", self.building_seed)
+        check_positive(f"{name}.lateral_sd_m", self.lateral_sd_m)
+        check_positive(f"{name}.vertex_jitter_m", self.vertex_jitter_m)
+        check_positive(f"{name}.noise_sigma", self.noise_sigma)
+        for key in ("lateral_wavelength_m", "corner_radius_m"):
+            object.__setattr__(self, key, _check_range(f"{name}.{key}", getattr(self, key)))
+        if not isinstance(self.blur, bool):
+            raise ConfigError(f"{name}.blur: expected true or false, got {self.blur!r}")
 
     def as_dict(self) -> dict:
-        return asdict(self)
+        """Same as :meth:`to_dict` (what ``walk.json`` records as ``parameters``)."""
+        return self.to_dict()
 
 
 # --- paths ---------------------------------------------------------------------------------
@@ -470,6 +520,17 @@ class SimulatedTravel:
         return float(np.hypot(*(self.odometry[-1, :2] - self.true_poses[-1, :2])))
 
 
+def _check_run(seed: int, max_frames: int | None, length_m: float | None) -> None:
+    """The checks of :func:`simulate_travel`'s run arguments (also done up front by
+    :func:`simulate_walk`, so that a bad one leaves no folder behind)."""
+    if int(seed) < 0:
+        raise ConfigError(f"seed must be ≥ 0, got {seed}")
+    if max_frames is not None and int(max_frames) < 1:
+        raise ConfigError(f"max_frames must be ≥ 1, got {max_frames}")
+    if length_m is not None and not float(length_m) > 0:
+        raise ConfigError(f"length_m must be positive, got {length_m}")
+
+
 def _check_walk(walk: int) -> WalkSpec:
     if isinstance(walk, bool) or not isinstance(walk, (int, np.integer)) or walk not in WALKS:
         raise ConfigError(f"walk must be 1..5 (thesis appendix D.3), got {walk!r}")
@@ -517,12 +578,7 @@ def simulate_travel(
     spec = _check_walk(walk)
     if isinstance(travel, bool) or not 1 <= int(travel) <= MAX_TRAVELS:
         raise ConfigError(f"travel must be 1..{MAX_TRAVELS}, got {travel!r}")
-    if int(seed) < 0:
-        raise ConfigError(f"seed must be ≥ 0, got {seed}")
-    if max_frames is not None and int(max_frames) < 1:
-        raise ConfigError(f"max_frames must be ≥ 1, got {max_frames}")
-    if length_m is not None and not float(length_m) > 0:
-        raise ConfigError(f"length_m must be positive, got {length_m}")
+    _check_run(seed, max_frames, length_m)
     if backend not in BACKENDS:
         raise ConfigError(f"backend must be one of {BACKENDS}, got {backend!r}")
     cfg = config or OpticalWalkConfig()
@@ -634,7 +690,8 @@ def simulate_walk(
     Raises
     ------
     ConfigError
-        If ``walk`` or ``travels`` is out of range.
+        If ``walk``, ``travels``, ``seed``, ``max_frames``, ``length_m`` or ``backend`` is
+        out of range (checked before anything is written).
     DatasetError
         If a travel folder exists and ``overwrite`` is False, or ``out_dir`` cannot be
         created.
@@ -652,6 +709,9 @@ def simulate_walk(
     spec = _check_walk(walk)
     if isinstance(travels, bool) or not 1 <= int(travels) <= MAX_TRAVELS:
         raise ConfigError(f"travels must be 1..{MAX_TRAVELS}, got {travels!r}")
+    _check_run(seed, max_frames, length_m)
+    if backend not in BACKENDS:
+        raise ConfigError(f"backend must be one of {BACKENDS}, got {backend!r}")
     cfg = config or OpticalWalkConfig()
     out = Path(out_dir)
     try:

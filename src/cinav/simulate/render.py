@@ -38,10 +38,12 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
+from cinav._checks import check_int, check_positive, check_real
+from cinav.config import Config
 from cinav.errors import ConfigError, InputError
 from cinav.simulate import _kernels as K
 from cinav.simulate.building import Building
@@ -59,15 +61,19 @@ LUT_RANGE = 4.0
 
 
 @dataclass(frozen=True)
-class Camera:
-    """The robot's camera: image size, angles of view and mounting.
+class Camera(Config):
+    """The robot's camera: image size, angles of view and mounting (frozen, checked).
 
     Attributes
     ----------
-    width, height : int
-        Image size in pixels (628 × 242, the stored images of D.2.1).
-    hfov_deg, vfov_deg : float
-        Horizontal and vertical angles of view (EVI-D30 at its widest: 48.8°, 37.6°).
+    width : int
+        Image width in pixels (628, the stored images of D.2.1).
+    height : int
+        Image height in pixels (242, D.2.1).
+    hfov_deg : float
+        Horizontal angle of view (EVI-D30 at its widest: 48.8°).
+    vfov_deg : float
+        Vertical angle of view (EVI-D30 at its widest: 37.6°).
     height_m : float
         Height of the optical centre above the floor (on top of the Pioneer 2: ≈ 0.45 m).
     forward_m : float
@@ -82,12 +88,14 @@ class Camera:
     forward_m: float = 0.1
 
     def __post_init__(self) -> None:
-        if self.width < 2 or self.height < 2:
-            raise ConfigError(f"camera image must be at least 2×2, got {self.width}×{self.height}")
-        if not (0 < self.hfov_deg < 170 and 0 < self.vfov_deg < 170):
-            raise ConfigError("camera angles of view must be in (0°, 170°)")
-        if not self.height_m > 0:
-            raise ConfigError(f"camera height must be positive, got {self.height_m}")
+        check_int("Camera.width", self.width, low=2)
+        check_int("Camera.height", self.height, low=2)
+        for name in ("hfov_deg", "vfov_deg"):
+            v = check_real(f"Camera.{name}", getattr(self, name), low=0.0, high=170.0)
+            if v in (0.0, 170.0):
+                raise ConfigError(f"Camera.{name}: expected an angle in (0°, 170°), got {v}")
+        check_positive("Camera.height_m", self.height_m, allow_zero=False)
+        check_real("Camera.forward_m", self.forward_m, low=-math.inf)
 
     @property
     def fx(self) -> float:
@@ -106,8 +114,8 @@ class Camera:
 
 
 @dataclass(frozen=True)
-class Lighting:
-    """How a scene is lit and how the camera responds.
+class Lighting(Config):
+    """How a scene is lit and how the camera responds (frozen, checked).
 
     Attributes
     ----------
@@ -153,18 +161,20 @@ class Lighting:
 
     def __post_init__(self) -> None:
         for name in ("ambient", "exposure", "gamma", "window_level"):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f"lighting {name} must be positive, got {getattr(self, name)}")
+            check_positive(f"Lighting.{name}", getattr(self, name), allow_zero=False)
         for name in ("sun_intensity", "distance_falloff", "floor_sheen", "noise_sigma"):
-            if not getattr(self, name) >= 0:
-                raise ConfigError(f"lighting {name} must be ≥ 0, got {getattr(self, name)}")
-        if not 0 < self.sun_elevation_deg < 90:
-            raise ConfigError(f"sun elevation must be in (0°, 90°), got {self.sun_elevation_deg}")
-        if not 0 <= self.facing_min <= 1:
-            raise ConfigError(f"facing_min must be in [0, 1], got {self.facing_min}")
+            check_positive(f"Lighting.{name}", getattr(self, name))
+        check_real("Lighting.sun_azimuth_deg", self.sun_azimuth_deg, low=-math.inf)
+        elevation = check_real("Lighting.sun_elevation_deg", self.sun_elevation_deg, high=90.0)
+        if elevation in (0.0, 90.0):
+            raise ConfigError(f"Lighting.sun_elevation_deg: expected (0°, 90°), got {elevation}")
+        check_real("Lighting.facing_min", self.facing_min, high=1.0)
+        if not isinstance(self.blur, (bool, np.bool_)):
+            raise ConfigError(f"Lighting.blur: expected true or false, got {self.blur!r}")
 
     def as_dict(self) -> dict:
-        return asdict(self)
+        """Same as :meth:`to_dict` (what ``walk.json`` records per travel)."""
+        return self.to_dict()
 
 
 @functools.lru_cache(maxsize=16)
