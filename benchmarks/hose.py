@@ -83,6 +83,7 @@ def closed_loop(
                 "  of which with a crossing away from the bearings",
                 f"{sum(r['loops_away_from_bearings'] for r in records)}",
             ],
+            ["  of which with a loop on the open floor", f"{summary['loops_on_floor']}"],
             ["end reasons", ", ".join(f"{k} {v}" for k, v in summary["end_reasons"].items())],
             ["mean time to goal", f"{summary['time_to_goal_mean_s']:.1f} s"],
             ["hose detection rate", f"{summary['detection_rate']:.3f}"],
@@ -98,7 +99,8 @@ def closed_loop(
         notes=[
             "real-time factor: simulated time / wall time of render + perceive + control/radio"
             " + physics (one core, cv2.setNumThreads(1))",
-            "loop: the hose crosses itself at some frame (any two non-adjacent segments)",
+            "loop: the hose crosses itself at some frame (two non-adjacent segments with a "
+            "common point, cinav.hose.metrics.self_crossing_pairs)",
         ],
     )
     summary.pop("config")
@@ -272,6 +274,7 @@ def radio(seed: int, n_commands: int = 10_000) -> dict[str, Any]:
 
 def main() -> None:
     args = make_parser(__doc__.splitlines()[0]).parse_args()
+    # the timings are per core: the benchmark (not the library) keeps OpenCV on one thread
     cv2.setNumThreads(1)
     load = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
     info = machine_info()

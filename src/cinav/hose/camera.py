@@ -26,7 +26,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from cinav._checks import check_random_state
+from cinav._checks import check_int, check_random_state, check_real
+from cinav.config import Config
 from cinav.errors import ConfigError, InputError
 from cinav.hose.state import HoseGeometry, HoseState
 
@@ -42,10 +43,10 @@ __all__ = [
 
 
 @dataclass(frozen=True)
-class OverheadCamera:
+class OverheadCamera(Config):
     """A pinhole camera on a stand, looking down across the transport line (thesis 4.3.1).
 
-    Parameters
+    Attributes
     ----------
     width, height : int
         Image size in pixels (640 × 480, a USB camera of the time).
@@ -239,7 +240,7 @@ def hose_heights(state: HoseState, drape_m: float = 0.05) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class RenderParams:
+class RenderParams(Config):
     """Appearance of the rendered scene (RGB colours 0-255).
 
     The defaults follow 4.3.2's assumptions: a bright, slightly yellow floor of 30 cm tiles with
@@ -250,6 +251,41 @@ class RenderParams:
     plus 64 pixels each way); each frame takes it at an offset drawn from the ``rng`` given to
     :func:`render` (4096 different noise fields; drawing 0.9 million normals per frame would
     cost more than the rest of the frame).
+
+    Attributes
+    ----------
+    floor_rgb : (int, int, int)
+        Colour of the floor tiles.
+    tile_m : float
+        Side of a floor tile (m).
+    grout_m : float
+        Width of the grout lines between tiles (m).
+    grout_darkening : float
+        Fraction by which the grout darkens the floor.
+    tile_jitter : float
+        Relative brightness variation from tile to tile.
+    lamp_xyz : (float, float, float)
+        Position of the ceiling lamp (m): the highlight and the shadows' direction.
+    highlight_sigma_m : float
+        Spread of the lamp's specular highlight on the floor (m).
+    highlight_strength : float
+        Strength of the highlight (fraction of the way to white at its peak).
+    robot_top_rgb : (int, int, int)
+        Colour of a robot's lit roof.
+    robot_side_shade : (float, float)
+        Brightness of a robot's two pairs of opposite side faces, relative to its roof.
+    caster_rgb : (int, int, int)
+        Colour of the caster the hose climbs onto.
+    hose_rgb : (int, int, int)
+        Colour of the hose.
+    shadow_strength : float
+        Darkening of the floor in the robots' and the hose's shadows, in [0, 1).
+    shadow_blur_m : float
+        Softness of the shadows' edges (m).
+    noise_sigma : float
+        Standard deviation of the sensor noise (grey levels).
+    noise_seed : int
+        Seed of the noise bank.
     """
 
     floor_rgb: tuple[int, int, int] = (232, 222, 186)
@@ -276,6 +312,26 @@ class RenderParams:
             raise ConfigError(f"noise_sigma: expected >= 0, got {self.noise_sigma}")
         if not 0 <= self.shadow_strength < 1:
             raise ConfigError(f"shadow_strength: expected [0, 1), got {self.shadow_strength}")
+        for name in ("floor_rgb", "robot_top_rgb", "caster_rgb", "hose_rgb"):
+            value = getattr(self, name)
+            if (
+                not isinstance(value, (tuple, list))
+                or len(value) != 3
+                or not all(check_int(f"{name}[{i}]", v) <= 255 for i, v in enumerate(value))
+            ):
+                raise ConfigError(f"{name}: expected an RGB triple of 0-255 ints, got {value!r}")
+            object.__setattr__(self, name, tuple(value))
+        for name, n in (("lamp_xyz", 3), ("robot_side_shade", 2)):
+            value = getattr(self, name)
+            if not isinstance(value, (tuple, list)) or len(value) != n:
+                raise ConfigError(f"{name}: expected {n} numbers, got {value!r}")
+            for i, v in enumerate(value):
+                check_real(f"{name}[{i}]", v, low=-np.inf)
+            object.__setattr__(self, name, tuple(value))
+        for name in ("grout_darkening", "tile_jitter", "highlight_sigma_m", "highlight_strength",
+                     "shadow_blur_m"):  # fmt: skip
+            check_real(name, getattr(self, name))
+        check_int("noise_seed", self.noise_seed)
 
 
 _NOISE_PAD = 64

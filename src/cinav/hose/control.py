@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cinav._checks import check_int, check_real
+from cinav.config import Config
 from cinav.errors import ConfigError, InputError
 from cinav.hose.radio import (
     COMMANDS,
@@ -60,10 +61,10 @@ def wrap_angle(a: float) -> float:
 
 
 @dataclass(frozen=True)
-class ControlParams:
+class ControlParams(Config):
     """Parameters of Algorithm 4.2 and of the robots' firmware ("tunable online" in the thesis).
 
-    Parameters
+    Attributes
     ----------
     stretched_max : float
         ``c ≤ stretched_max`` → *fast* (thesis: 0.15).

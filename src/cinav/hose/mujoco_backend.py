@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cinav._checks import check_random_state
+from cinav.config import Config
 from cinav.errors import ConfigError, InputError
 from cinav.hose.camera import OverheadCamera, drawable_state, hose_heights
 from cinav.hose.physics import HoseSimulator, PhysicsParams, wheel_limited_setpoints
@@ -418,7 +419,7 @@ _NOISE_SIGMA = 2.5
 
 
 @dataclass(frozen=True)
-class MujocoLighting:
+class MujocoLighting(Config):
     """Light levels of :func:`render_mujoco`'s scene (fractions of full white).
 
     Attributes

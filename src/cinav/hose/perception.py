@@ -24,6 +24,7 @@ import cv2
 import numpy as np
 from skimage.morphology import skeletonize
 
+from cinav.config import Config
 from cinav.errors import ConfigError, InputError
 from cinav.hose.camera import OverheadCamera, hose_heights, robot_corners
 from cinav.hose.state import HoseGeometry, HoseState
@@ -39,13 +40,13 @@ __all__ = [
 
 
 @dataclass(frozen=True)
-class PerceptionParams:
+class PerceptionParams(Config):
     """The rules of Algorithm 4.1, relative to the frame and to the expected robot size.
 
     ``s`` below is the side (px) of a robot's silhouette at the task area's centre and ``A`` its
     area (px²), from the camera model.
 
-    Parameters
+    Attributes
     ----------
     roi_margin : float
         Step 1: each robot's ROI is its previous box grown by ``roi_margin · s`` on every side

@@ -56,6 +56,7 @@ import numpy as np
 from scipy.linalg import lapack
 
 from cinav._checks import check_random_state
+from cinav.config import Config
 from cinav.errors import ConfigError, InputError
 from cinav.hose.state import HoseState
 
@@ -66,7 +67,7 @@ _dgtsv = lapack.dgtsv
 
 
 @dataclass(frozen=True)
-class PhysicsParams:
+class PhysicsParams(Config):
     """Physical constants of the simulated rig (SI units).
 
     Attributes

@@ -14,14 +14,37 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cinav._checks import check_int, check_real
+from cinav.config import Config
+from cinav.errors import ConfigError
+
 __all__ = ["HoseGeometry", "HoseState"]
 
 
 @dataclass(frozen=True)
-class HoseGeometry:
+class HoseGeometry(Config):
     """Sizes of the rig: the 2 m hose of 1 cm diameter (4.3.1) and the SR1 robot (table C.4).
 
     ``attach_nodes`` are the hose nodes fixed to robots 0, 1, 2 (front end, middle, rear end).
+
+    Attributes
+    ----------
+    hose_length_m : float
+        Length of the hose (4.2.1: 2 m).
+    n_nodes : int
+        Nodes of the discretised hose (odd, so that the middle robot holds a node).
+    hose_diameter_m : float
+        The cable's diameter (4.3.1: 1 cm).
+    robot_length_m : float
+        Length of an SR1's body (table C.4).
+    robot_width_m : float
+        Width of an SR1's body.
+    robot_height_m : float
+        Height of an SR1's box (the bearing on top).
+    wheel_diameter_m : float
+        Diameter of the drive wheels.
+    n_robots : int
+        Robots on the hose (the thesis's three).
     """
 
     hose_length_m: float = 2.0
@@ -32,6 +55,14 @@ class HoseGeometry:
     robot_height_m: float = 0.10
     wheel_diameter_m: float = 0.072
     n_robots: int = 3
+
+    def __post_init__(self) -> None:
+        for name in ("hose_length_m", "hose_diameter_m", "robot_length_m", "robot_width_m",
+                     "robot_height_m", "wheel_diameter_m"):  # fmt: skip
+            check_real(name, getattr(self, name), low=1e-6)
+        if check_int("n_nodes", self.n_nodes, low=3) % 2 == 0:
+            raise ConfigError(f"n_nodes: expected an odd number of nodes, got {self.n_nodes}")
+        check_int("n_robots", self.n_robots, low=2)
 
     @property
     def attach_nodes(self) -> tuple[int, int, int]:

@@ -41,7 +41,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from cinav._checks import check_random_state
+from cinav._checks import check_int, check_random_state, check_real
+from cinav.config import Config
 from cinav.errors import ConfigError
 from cinav.hose.metrics import floor_curvature, hose_self_crossings
 from cinav.hose.state import HoseGeometry, HoseState
@@ -50,7 +51,7 @@ __all__ = ["StartLimits", "TaskParams", "goal_reached", "random_start", "settle"
 
 
 @dataclass(frozen=True)
-class TaskParams:
+class TaskParams(Config):
     """The task's goal and time limit.
 
     Attributes
@@ -77,8 +78,39 @@ class TaskParams:
 
 
 @dataclass(frozen=True)
-class StartLimits:
-    """Restrictions on a random start (metres, radians); see the module docstring."""
+class StartLimits(Config):
+    """Restrictions on a random start (metres, radians); see the module docstring (4.2.1).
+
+    Attributes
+    ----------
+    leader_x : (float, float)
+        Range of the leader's starting x.
+    leader_y : (float, float)
+        Range of the leader's starting y.
+    rear_x_min : float
+        The rear robot starts at x >= this.
+    floor_x : (float, float)
+        Every hose node lies within this x range (the floor the camera sees).
+    floor_y : (float, float)
+        Every hose node lies within this y range.
+    min_advance_m : float
+        "More advanced": each robot's x exceeds the next one's by at least this.
+    chord_range_m : (float, float)
+        Range of the distance between two consecutive robots, as a fraction of the hose
+        between them.
+    max_curvature : float
+        Largest floor curvature (eq. 4.2) of either segment at the start.
+    heading_spread : float
+        Robots' headings are drawn within ±this of +x (rad).
+    block_ahead_m : float
+        No hose node in the strip a robot sweeps over its first this much of forward motion.
+    robot_margin_m : float
+        Margin around a robot's footprint for those tests.
+    exempt_arc_m : float
+        Hose within this arc length of a robot's own bearing is exempt (it passes under it).
+    max_tries : int
+        Draws before :func:`random_start` gives up.
+    """
 
     leader_x: tuple[float, float] = (0.0, 0.3)
     leader_y: tuple[float, float] = (-0.3, 0.3)
@@ -93,6 +125,22 @@ class StartLimits:
     robot_margin_m: float = 0.01
     exempt_arc_m: float = 0.12
     max_tries: int = 2000
+
+    def __post_init__(self) -> None:
+        for name in ("leader_x", "leader_y", "floor_x", "floor_y", "chord_range_m"):
+            value = getattr(self, name)
+            if not isinstance(value, (tuple, list)) or len(value) != 2:
+                raise ConfigError(f"{name}: expected a (low, high) pair, got {value!r}")
+            lo = check_real(f"{name}[0]", value[0], low=-np.inf)
+            hi = check_real(f"{name}[1]", value[1], low=-np.inf)
+            if lo > hi:
+                raise ConfigError(f"{name}: expected low <= high, got {value!r}")
+            object.__setattr__(self, name, tuple(value))
+        check_real("rear_x_min", self.rear_x_min, low=-np.inf)
+        for name in ("min_advance_m", "max_curvature", "heading_spread", "block_ahead_m",
+                     "robot_margin_m", "exempt_arc_m"):  # fmt: skip
+            check_real(name, getattr(self, name))
+        check_int("max_tries", self.max_tries, low=1)
 
 
 def goal_reached(state: HoseState, goal_x: float = 1.8) -> bool:
