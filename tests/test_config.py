@@ -74,3 +74,21 @@ def test_bad_files_name_the_file(tmp_path):
         load_config(tmp_path / "missing.yaml", Outer)
     with pytest.raises(ConfigError, match="is a folder"):
         load_config(tmp_path, Outer)
+
+
+def test_yaml_alias_bomb_is_refused_quickly(tmp_path):
+    bomb = tmp_path / "bomb.yaml"
+    lines = ['a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
+    for k in range(1, 9):
+        prev, cur = chr(ord("a") + k - 1), chr(ord("a") + k)
+        lines.append(f"{cur}: &{cur} [" + ",".join([f"*{prev}"] * 9) + "]")
+    bomb.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ConfigError, match="expands to more than 100000 nodes") as info:
+        load_config(bomb, Outer)
+    assert len(str(info.value)) < 300
+
+
+def test_a_few_aliases_are_fine(tmp_path):
+    p = tmp_path / "anchors.yaml"
+    p.write_text("inner: &i {gain: 2.0}\noptional: *i\n")
+    assert load_config(p, Outer).optional == Inner(2.0)

@@ -31,6 +31,7 @@ __all__ = [
     "config_to_dict",
     "load_config",
     "read_mapping",
+    "safe_yaml_load",
     "save_config",
 ]
 
@@ -199,7 +200,7 @@ def read_mapping(path: str | os.PathLike[str]) -> dict[str, Any]:
         except ImportError:  # pragma: no cover - pyyaml is a dependency
             raise ConfigError(f"{p}: reading YAML needs PyYAML (pip install pyyaml)") from None
         try:
-            data = yaml.safe_load(text)
+            data = safe_yaml_load(text)
         except yaml.YAMLError as exc:
             raise ConfigError(f"{p}: not valid YAML ({str(exc).splitlines()[0]})") from None
         except (ValueError, TypeError, RecursionError) as exc:  # bad !!int values and the like
@@ -207,6 +208,52 @@ def read_mapping(path: str | os.PathLike[str]) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ConfigError(f"{p}: expected a mapping of config fields, got {type(data).__name__}")
     return data
+
+
+#: The most nodes a YAML config or sweep spec may expand to, aliases followed.
+MAX_YAML_NODES = 100_000
+
+
+def safe_yaml_load(text: str, *, max_nodes: int = MAX_YAML_NODES) -> Any:
+    """``yaml.safe_load`` that refuses a document expanding to more than ``max_nodes`` nodes.
+
+    ``safe_load`` builds only plain types (no tag executes anything), but a few hundred bytes
+    of nested aliases (the "billion laughs") describe billions of nodes, which any later walk
+    (a check, an error message) expands. The composed graph's expanded size is counted with
+    each alias target counted once per reference (memoised, so the count itself is cheap)
+    before anything is constructed. Raises ``yaml.YAMLError``.
+    """
+    import yaml
+
+    loader = yaml.SafeLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        sizes: dict[int, int] = {}
+
+        def expanded(n: Any, depth: int = 0) -> int:
+            key = id(n)
+            if key in sizes:
+                return sizes[key]
+            if depth > 200:
+                raise yaml.YAMLError("YAML nested more than 200 levels deep")
+            total = 1
+            if isinstance(n, yaml.SequenceNode):
+                total += sum(expanded(c, depth + 1) for c in n.value)
+            elif isinstance(n, yaml.MappingNode):
+                total += sum(expanded(k, depth + 1) + expanded(v, depth + 1) for k, v in n.value)
+            sizes[key] = total = min(total, max_nodes + 1)
+            return total
+
+        if expanded(node) > max_nodes:
+            raise yaml.YAMLError(
+                f"the document expands to more than {max_nodes} nodes (nested aliases?); "
+                "expected a plain config"
+            )
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
 
 
 def save_config(path: str | os.PathLike[str], config: Any) -> Path:
