@@ -82,9 +82,15 @@ def _exception_types(typer_name: str, click_name: str) -> tuple[type[BaseExcepti
     return tuple(types)
 
 
+#: The longest error line printed: a message quoting a huge value must not flood the terminal.
+MAX_MESSAGE_CHARS = 1000
+
+
 def _one_line(exc: BaseException) -> str:
-    """The message of ``exc`` on one line (its class name if it has no message)."""
-    text = " ".join(str(exc).split())
+    """The message of ``exc`` on one line (its class name if it has no message), bounded."""
+    text = " ".join(str(exc)[: 4 * MAX_MESSAGE_CHARS].split())
+    if len(text) > MAX_MESSAGE_CHARS:
+        text = text[: MAX_MESSAGE_CHARS - 1] + "…"
     return text or type(exc).__name__
 
 
