@@ -227,29 +227,65 @@ def test_reproduce_jobs_must_be_positive(tmp_path, capsys):
     assert "Invalid value for '--jobs'" in capsys.readouterr().err
 
 
-def test_sigterm_during_reproduce_unwinds_instead_of_killing():
+_FAKE_CHAPTERS = """
+import os, tempfile, time
+from cinav.report import ChapterResult
+
+def quick(*, seed, quick, data_dir):
+    return ChapterResult("quick", "Quick", {"pid": os.getpid()}, "text")
+
+def sleepy(*, seed, quick, data_dir):
+    with tempfile.TemporaryDirectory(dir=data_dir / "scratch") as tmp:
+        (data_dir / "sleepy.pid").write_text(f"{os.getpid()} {tmp}")
+        time.sleep(120)
+"""
+
+_WITH_FAKE_REGISTRY = (
+    "import sys; import cinav.report.reproduce as r; "
+    "r.CHAPTERS = {'sleepy': 'cinav_fake_chapters:sleepy', 'quick': 'cinav_fake_chapters:quick'}; "
+    "from cinav.cli import main; sys.exit(main(sys.argv[1:]))"
+)
+
+
+def _status(out, name):
+    try:  # written atomically: either absent or complete
+        return json.loads((out / "results.json").read_text())["chapters"][name]["status"]
+    except FileNotFoundError:
+        return None
+
+
+def test_sigterm_stops_a_parallel_reproduce_and_keeps_the_finished_chapters(tmp_path):
     import signal
+    import time
 
-    from cinav.cli.reproduce import _sigterm_unwinds
-
-    before = signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    (tmp_path / "cinav_fake_chapters.py").write_text(_FAKE_CHAPTERS)
+    data, out = tmp_path / "data", tmp_path / "out"
+    (data / "scratch").mkdir(parents=True)
+    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    proc = subprocess.Popen(
+        [sys.executable, "-c", _WITH_FAKE_REGISTRY, "reproduce", "-o", str(out), "--data",
+         str(data), "--jobs", "2"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )  # fmt: skip
     try:
-        with pytest.raises(SystemExit) as info, _sigterm_unwinds():
-            os.kill(os.getpid(), signal.SIGTERM)
-            for _ in range(100):  # the handler runs at the next bytecode boundary
-                pass
-        assert info.value.code == 128 + signal.SIGTERM
-        assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
-
-        # A handler set by the caller is kept, not replaced.
-        def mine(signum, frame):
-            raise KeyboardInterrupt
-
-        signal.signal(signal.SIGTERM, mine)
-        with pytest.raises(KeyboardInterrupt), _sigterm_unwinds():
-            os.kill(os.getpid(), signal.SIGTERM)
-            for _ in range(100):
-                pass
-        assert signal.getsignal(signal.SIGTERM) is mine
+        for _ in range(1200):  # one chapter finished and recorded, one inside its chapter
+            if (data / "sleepy.pid").exists() and _status(out, "quick") == "ok":
+                break
+            assert proc.poll() is None, proc.communicate()
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
     finally:
-        signal.signal(signal.SIGTERM, before)
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 143, err
+    assert "Traceback" not in err
+    pid, tmp = (data / "sleepy.pid").read_text().split()
+    assert not os.path.exists(tmp) and list((data / "scratch").iterdir()) == []
+    with pytest.raises(ProcessLookupError):
+        os.kill(int(pid), 0)  # the worker is gone, not orphaned
+    top = json.loads((out / "results.json").read_text())
+    assert top["complete"] is False
+    assert top["chapters"]["quick"]["status"] == "ok"
+    assert top["chapters"]["sleepy"]["status"] == "running"
+    assert not [p for p in out.rglob("*") if ".tmp" in p.name]

@@ -7,17 +7,13 @@ When stdout is not a terminal (a log file, a pipe, a test) the bar is not drawn;
 
 The command resolves the data root (``--data``, else
 :func:`cinav.datasets.shared.default_data_dir`) and passes it down; nothing below it reads
-the environment. SIGTERM stops the run as Ctrl-C does: the running chapters unwind and the
-finished ones stay on disk.
+the environment. Ctrl-C and SIGTERM (which :func:`cinav.cli.main` turns into an exception)
+stop the run: the running chapters unwind and the finished ones stay on disk.
 """
 
 from __future__ import annotations
 
 import os
-import signal
-import threading
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
@@ -97,10 +93,7 @@ def reproduce(
     if only:
         names = [name.strip() for item in only for name in item.split(",") if name.strip()]
     console = _console()
-    with (
-        _sigterm_unwinds(),
-        _ChapterProgress(console, total=_count_selected(names)) as progress,
-    ):
+    with _ChapterProgress(console, total=_count_selected(names)) as progress:
         result = run_reproduce(
             out,
             seed=seed,
@@ -123,32 +116,6 @@ def reproduce(
 def register(app: typer.Typer) -> None:
     """Add ``reproduce`` to the ``cinav`` app."""
     app.command("reproduce")(reproduce)
-
-
-@contextmanager
-def _sigterm_unwinds() -> Iterator[None]:
-    """While the run lasts, SIGTERM raises ``SystemExit(143)`` instead of killing at once.
-
-    The exception unwinds :func:`~cinav.report.run_reproduce` as Ctrl-C does (workers are
-    stopped, temporary files removed, finished chapters kept); the default action would
-    leave the workers running and half-written temporary files behind. A handler that the
-    caller has already set (``cinav.cli.main`` may) is left as it is.
-    """
-    if (
-        threading.current_thread() is not threading.main_thread()
-        or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL
-    ):
-        yield
-        return
-
-    def _exit(signum: int, frame: object) -> None:
-        raise SystemExit(128 + signum)
-
-    previous = signal.signal(signal.SIGTERM, _exit)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 def _console() -> Console:

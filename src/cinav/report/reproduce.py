@@ -151,7 +151,7 @@ def run_reproduce(
     run. So is a chapter whose worker process dies (killed, out of memory).
 
     On an exception that is not an :class:`Exception` (``KeyboardInterrupt``, or the
-    ``SystemExit`` that ``cinav reproduce`` raises on SIGTERM) the run stops: running
+    ``Terminated`` that :func:`cinav.cli.main` raises on SIGTERM) the run stops: running
     workers get SIGTERM, on which they unwind (removing their temporary files and folders)
     and exit; the finished chapters stay on disk, and the top-level files say which
     chapters were running.
