@@ -22,9 +22,14 @@ import time
 import numpy as np
 
 from _common import load_note, machine_info, print_machine, print_table, standard_main
+from cinav.egomotion import (
+    EgomotionConfig,
+    absolute_trajectory_error,
+    default_config,
+    run_egomotion,
+)
 from cinav.egomotion.evaluate import METHOD_ROWS, evaluate_planar_walk
-from cinav.egomotion.metrics import absolute_trajectory_error
-from cinav.egomotion.pipeline import EgomotionConfig, default_config, run_egomotion
+from cinav.geometry import m_to_mm, mm_to_m, planar_mm_deg_to_matrices, relative_to_first
 from cinav.simulate.tof_walk import simulate_tof_travel
 
 SKIP_SPEED = False
@@ -39,9 +44,7 @@ def speed(quick: bool, seed: int) -> dict:
     t = simulate_tof_travel("125", "cw", seed, max_frames=n)
     raw = [(t.amplitudes[i], t.distances[i], t.x[i], t.y[i], t.z[i]) for i in range(n)]
     rows, out = [], {}
-    from cinav.datasets.depth_sequence import planar_to_matrices
-
-    odo = planar_to_matrices(t.odometry)
+    odo = planar_mm_deg_to_matrices(t.odometry)
     for name, cfg in [
         ("thesis: filter + NG-100 + ES", EgomotionConfig(method="es", codebook=100, seed=seed)),
         ("thesis: filter + NG-400 + ES", EgomotionConfig(method="es", codebook=400, seed=seed)),
@@ -136,20 +139,13 @@ def _load_7scenes(quick: bool):
     for i in idx:
         g = seq.sr3000(i)
         ok = g.distance > 0
-        clouds.append(np.column_stack([g.x[ok], g.y[ok], g.z[ok]]).astype(np.float64) / 1000.0)
+        clouds.append(mm_to_m(np.column_stack([g.x[ok], g.y[ok], g.z[ok]]).astype(np.float64)))
     return clouds, seq.poses[idx]
 
 
 def _ape_mm(rel_poses: np.ndarray, gt: np.ndarray) -> float:
     P = gt[0] @ rel_poses
     return 1000.0 * absolute_trajectory_error(P[:, :3, 3], gt[:, :3, 3], align="rigid")
-
-
-def _chain(steps):
-    W = [np.eye(4)]
-    for T in steps:
-        W.append(W[-1] @ T)
-    return np.asarray(W)
 
 
 def _peer_small_gicp(clouds, resolution: float = 0.025):
@@ -216,7 +212,7 @@ def _peer_kiss(clouds):
         odo.register_frame(c, np.zeros(len(c)))
         W.append(odo.last_pose.copy())
     W = np.asarray(W)
-    return np.linalg.inv(W[0]) @ W, time.perf_counter() - t0
+    return relative_to_first(W), time.perf_counter() - t0
 
 
 def real_depth(quick: bool, seed: int) -> dict:
@@ -226,11 +222,11 @@ def real_depth(quick: bool, seed: int) -> dict:
         return {"skipped": "../shared/data/tof/7scenes_tsdf1000_seg0000_0699 not found"}
     clouds, gt = data
     n = len(clouds)
-    mm = [c * 1000.0 for c in clouds]
+    mm = [m_to_mm(c) for c in clouds]
     out: dict[str, dict] = {}
     ws = gt[0:1] @ np.tile(np.eye(4), (n, 1, 1))
     out["static (no motion)"] = {
-        "ape_mm": _ape_mm(np.linalg.inv(gt[0]) @ ws, gt),
+        "ape_mm": _ape_mm(relative_to_first(ws), gt),
         "ms_per_frame": 0.0,
     }
     cinav = [

@@ -17,6 +17,7 @@ for scale, not as a target.
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -68,19 +69,19 @@ OTHER_WALKS = (("125", "ccw"), ("125", "zz"), ("126", "cw"), ("126", "ccw"), ("1
 SEVENSCENES = ("tof", "7scenes_tsdf1000_seg0000_0699")
 
 
-def _real_depth(seed: int, quick: bool) -> dict[str, Any] | None:
+def _real_depth(seed: int, quick: bool, data_dir: Path | None) -> dict[str, Any] | None:
     """APE on the real 7-Scenes sequence (SR-3000 grid, every 3rd frame), if it is present.
 
-    ``../shared/data/tof/7scenes_tsdf1000_seg0000_0699`` (or under ``--data``): real Kinect
+    ``<data_dir>/tof/7scenes_tsdf1000_seg0000_0699`` (``--data``): real Kinect
     depth resampled to the SR-3000's 176 × 144 rays, hand-held 6-DoF motion, ground-truth
     poses. Quick: its first 100 kept frames. APE after a rigid alignment, as
     ``benchmarks/egomotion.py`` measures it (with today's peers there).
     """
     from cinav.datasets.depth_sequence import as_depth_sequence
-    from cinav.datasets.shared import shared_data
+    from cinav.datasets.shared import data_path
     from cinav.egomotion.pipeline import default_config, run_egomotion
 
-    folder = shared_data(*SEVENSCENES)
+    folder = data_path(data_dir, *SEVENSCENES)
     if folder is None:
         return None
     seq = as_depth_sequence(folder, grid="sr3000", stride=3)
@@ -105,6 +106,7 @@ def _real_depth(seed: int, quick: bool) -> dict[str, Any] | None:
 
 
 def _ape(poses: np.ndarray, gt: np.ndarray) -> float:
+    """APE (rigid alignment) of a path against the ground truth, in the poses' unit."""
     from cinav.egomotion.metrics import absolute_trajectory_error
 
     return absolute_trajectory_error(poses[:, :3, 3], gt[:, :3, 3], align="rigid")
@@ -114,10 +116,13 @@ def _errors_along(poses: np.ndarray, true: np.ndarray) -> np.ndarray:
     return np.linalg.norm(np.asarray(poses)[:, :2] - true[:, :2], axis=1) / 1000.0
 
 
-def run_egomotion_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResult:
+def run_egomotion_chapter(
+    *, seed: int = 0, quick: bool = False, data_dir: Path | None = None
+) -> ChapterResult:
     """Simulate the walks, run every method, and regenerate tables 3.1, 3.2 and figures
     3.8–3.11. ``quick``: the first 80 frames of room 125 CW, 400 codevectors on 20 frames, no
-    other walks."""
+    other walks. ``data_dir``: the real-data root (``--data``); with the 7-Scenes sequence
+    under it, its APE on the SR-3000 grid is added."""
     from cinav.viz import png_bytes
     from cinav.viz.egomotion import error_figure, path_figure
 
@@ -254,7 +259,7 @@ def run_egomotion_chapter(*, seed: int = 0, quick: bool = False) -> ChapterResul
         ),
     }
     figures = {k: png_bytes(f) for k, f in figs.items()}
-    real = _real_depth(seed, quick)
+    real = _real_depth(seed, quick, data_dir)
 
     results: dict[str, Any] = {
         "walk": {"room": "125", "path": "cw", "frames": n, "seed": seed},

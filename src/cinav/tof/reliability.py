@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from cinav.errors import ConfigError
 from cinav.tof.mount import RAW_TO_UPRIGHT, Mount
 
 __all__ = [
@@ -105,7 +106,7 @@ def filter_points(
     mount = mount or Mount()
     if isinstance(threshold, str):
         if threshold != "adaptive":
-            raise ValueError(f"threshold: expected a number or 'adaptive', got {threshold!r}")
+            raise ConfigError(f"threshold: expected a number or 'adaptive', got {threshold!r}")
         threshold = adaptive_threshold(amplitude, distance)
     raw = np.stack([np.asarray(a, dtype=np.float64) for a in (x, y, z)], axis=-1)
     keep = reliability_mask(amplitude, distance, threshold)

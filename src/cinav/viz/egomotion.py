@@ -38,12 +38,11 @@ def plot_error_along_path(ax, errors: Mapping[str, np.ndarray], *, title: str | 
 
 
 def _fig(n: int, size=(5.0, 4.2)):
-    import matplotlib
+    # a Figure of its own, not pyplot's: a library must not pick the process's backend
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, n, figsize=(size[0] * n, size[1]), squeeze=False)
+    fig = Figure(figsize=(size[0] * n, size[1]))
+    axes = fig.subplots(1, n, squeeze=False)
     return fig, axes.ravel()
 
 

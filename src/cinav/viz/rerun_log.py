@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from cinav.errors import ConfigError
+from cinav.geometry import mm_to_m, relative_to_first
 
 __all__ = ["EgomotionRecording"]
 
@@ -48,7 +49,7 @@ class EgomotionRecording:
             if len(p) > self._max:
                 p = p[self._rng.choice(len(p), self._max, replace=False)]
             self._rec.set_time("frame", sequence=i)
-            self._rec.log("frame/cloud", self._rr.Points3D(p / 1000.0, radii=0.01))
+            self._rec.log("frame/cloud", self._rr.Points3D(mm_to_m(p), radii=0.01))
             yield c
 
     def trajectory(self, estimate: np.ndarray, reference: np.ndarray | None = None) -> None:
@@ -56,7 +57,7 @@ class EgomotionRecording:
         rr = self._rr
         self._rec.log("world/estimate", rr.LineStrips3D([estimate[:, :3, 3]]), static=True)
         if reference is not None and np.isfinite(reference).all():
-            ref = np.linalg.inv(reference[0]) @ reference
+            ref = relative_to_first(reference)
             self._rec.log("world/reference", rr.LineStrips3D([ref[:, :3, 3]]), static=True)
 
     def close(self) -> Path:
