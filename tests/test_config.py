@@ -54,8 +54,8 @@ def test_unknown_key_is_named():
         Outer.from_dict({"inner": {"gian": 2}})
 
 
-def test_checks_of_the_class_apply():
-    with pytest.raises(ConfigError, match="gain"):
+def test_checks_of_the_class_apply_and_name_the_config():
+    with pytest.raises(ConfigError, match=r"^config\.inner: gain: expected a number > 0"):
         Outer.from_dict({"inner": {"gain": -1}})
 
 

@@ -103,8 +103,10 @@ def config_from_dict(cls: type[C], data: Any, *, name: str = "config") -> C:
     kwargs = {key: _coerce(hints.get(key), value, f"{name}.{key}") for key, value in data.items()}
     try:
         return cls(**kwargs)
-    except ConfigError:
-        raise
+    except ConfigError as exc:  # the class's own checks: say which config (file) it was
+        if str(exc).startswith(name):
+            raise
+        raise ConfigError(f"{name}: {exc}") from None
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"{name}: {exc}") from None
 
