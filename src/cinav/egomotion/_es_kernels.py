@@ -23,9 +23,11 @@ import numpy as np
 try:  # numba is an optional extra
     import numba
 
+    from cinav._numba import njit
+
     HAVE_NUMBA = True
 except ImportError:  # pragma: no cover - exercised when the extra is absent
-    numba = None
+    numba = None  # type: ignore[assignment]
     HAVE_NUMBA = False
 
 __all__ = ["HAVE_NUMBA", "Grid", "build_grid"]
@@ -129,7 +131,7 @@ def build_grid(points: np.ndarray, *, lists: bool = True) -> Grid:
 
 if HAVE_NUMBA:
 
-    @numba.njit(cache=True, inline="always")
+    @njit(cache=True, inline="always")
     def _scan_cell(c, start, pts, qx, qy, qz, best, bi):  # pragma: no cover - compiled
         for j in range(start[c], start[c + 1]):
             dx = qx - pts[j, 0]
@@ -141,7 +143,7 @@ if HAVE_NUMBA:
                 bi = j
         return best, bi
 
-    @numba.njit(cache=True, inline="always")
+    @njit(cache=True, inline="always")
     def _gap(q, i, lo, h):  # pragma: no cover - compiled
         # distance along one axis from coordinate q to cell i's slab
         a = lo + i * h
@@ -152,7 +154,7 @@ if HAVE_NUMBA:
             return q - b
         return 0.0
 
-    @numba.njit(cache=True)
+    @njit(cache=True)
     def nn_dist(qx, qy, qz, lo, h, inv_h, dims, start, pts, cbeg, cend, cpts, hint):
         # pragma: no cover - compiled
         """Exact squared Euclidean distance from ``(qx, qy, qz)`` to the nearest grid point
@@ -227,7 +229,7 @@ if HAVE_NUMBA:
                             x = ix + r
         return best, bi
 
-    @numba.njit(cache=True)
+    @njit(cache=True)
     def _candidates(lo, h, dims, start, pts, cap, rings):  # pragma: no cover - compiled
         nx, ny, nz = dims[0], dims[1], dims[2]
         ncell = nx * ny * nz
@@ -296,7 +298,7 @@ if HAVE_NUMBA:
                     cend[c0] = used
         return cbeg, cend, out[:used].copy()
 
-    @numba.njit(cache=True)
+    @njit(cache=True)
     def _rotation(h, dof, rot):  # pragma: no cover - compiled
         if dof == 3:
             c = math.cos(h[2])
@@ -325,7 +327,7 @@ if HAVE_NUMBA:
             rot[2, 1] = cb * sa
             rot[2, 2] = cb * ca
 
-    @numba.njit(cache=True)
+    @njit(cache=True)
     def _fitness_one(src, d, h, dof, use_median, lo, gh, inv_h, dims, start, pts, cbeg, cend,
                      cpts, rot, buf, hints):  # pragma: no cover - compiled  # fmt: skip
         _rotation(h, dof, rot)
@@ -375,7 +377,7 @@ if HAVE_NUMBA:
             return np.median(buf)
         return np.mean(buf)
 
-    @numba.njit(cache=True)
+    @njit(cache=True)
     def fitness_batch(src, d, hs, dof, use_median, lo, gh, inv_h, dims, start, pts, cbeg, cend,
                       cpts):  # fmt: skip
         # pragma: no cover - compiled
@@ -391,7 +393,7 @@ if HAVE_NUMBA:
             )  # fmt: skip
         return out
 
-    @numba.njit(cache=True)
+    @njit(cache=True)
     def _converged(parents, dof, delta, theta_tol):  # pragma: no cover - compiled
         nt = 2 if dof == 3 else 3
         mu = parents.shape[0]
@@ -415,7 +417,7 @@ if HAVE_NUMBA:
                 return False
         return True
 
-    @numba.njit(cache=True)
+    @njit(cache=True)
     def run_generations(
         src, d, parents, pfit, first, offs, noise, sig, dof, use_median, delta, theta_tol,
         lo, gh, inv_h, dims, start, pts, cbeg, cend, cpts, history, h0,
@@ -462,7 +464,7 @@ if HAVE_NUMBA:
                 return g + 1, True
         return first.shape[0], False
 
-    @numba.njit(cache=True)
+    @njit(cache=True)
     def _nearest(d2, kmax, order):  # pragma: no cover - compiled
         """Indices of the ``kmax`` nearest codevectors (nearest first) into ``order``;
         returns how many were written."""
@@ -489,7 +491,7 @@ if HAVE_NUMBA:
                     kk += 1
         return kk
 
-    @numba.njit(cache=True)
+    @njit(cache=True)
     def ng_batch(x, w, lams, kmaxs):  # pragma: no cover - compiled
         """Batch Neural Gas epochs in place on ``w``; ranks beyond ``kmaxs[e]`` get weight 0."""
         n, dim = x.shape
@@ -524,7 +526,7 @@ if HAVE_NUMBA:
                         w[i, j] = num[i, j] / den[i]
         return w
 
-    @numba.njit(cache=True)
+    @njit(cache=True)
     def ng_online(x, w, order_idx, e_t, l_t):  # pragma: no cover - compiled
         """Online Neural Gas (eq. B.5) in place on ``w``: sample ``x[order_idx[t]]`` at step t."""
         k, dim = w.shape
