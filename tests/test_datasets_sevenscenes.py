@@ -122,3 +122,37 @@ def test_real_sequence(sevenscenes_seq):
     valid = g.distance > 0
     assert valid.mean() > 0.7
     assert 500 < np.median(g.distance[valid]) < 3500
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("0 0 320\n0 585 240\n0 0 1\n", "focal lengths fx = 0"),
+        ("-585 0 320\n0 585 240\n0 0 1\n", "focal lengths fx = -585"),
+        ("1e-300 0 320\n0 585 240\n0 0 1\n", "focal lengths fx = 1e-300"),
+        ("585 0 1e200\n0 585 240\n0 0 1\n", "principal point"),
+        ("585 0 320\n0 585 240\n0 0 2\n", "expected K ="),
+        ("585 0 320\n0 585 240\n", "3×3 matrix"),
+    ],
+)
+def test_intrinsics_are_range_checked(tmp_path, text, match):
+    root = _write_layout(tmp_path / "s", n=1)
+    (root / "camera-intrinsics.txt").write_text(text)
+    with pytest.raises(DatasetError, match=match):
+        read_sevenscenes(root)
+
+
+@pytest.mark.parametrize("kind", ["dangling", "folder", "fifo"])
+def test_intrinsics_that_are_not_a_file_are_not_silently_defaulted(tmp_path, kind):
+    import os
+
+    root = _write_layout(tmp_path / "s", n=1)
+    p = root / "camera-intrinsics.txt"
+    if kind == "dangling":
+        os.symlink("/nonexistent", p)
+    elif kind == "folder":
+        p.mkdir()
+    else:
+        os.mkfifo(p)
+    with pytest.raises(DatasetError, match=r"camera-intrinsics\.txt: (a dangling|a folder|a FIFO)"):
+        read_sevenscenes(root)

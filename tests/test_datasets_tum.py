@@ -59,3 +59,54 @@ def test_errors(tmp_path):
         DatasetError, match=r"groundtruth\.txt, line 1: TUM trajectory files must have 8"
     ):
         read_tum_rgbd(root2)
+
+
+@pytest.mark.parametrize(
+    ("line", "match"),
+    [
+        ("nan depth/1.000000.png", "bad timestamp 'nan'"),
+        ("-inf depth/1.000000.png", "bad timestamp '-inf'"),
+        ("1e300 depth/1.000000.png", "bad timestamp '1e300'"),
+    ],
+)
+def test_non_finite_timestamps_are_refused(tmp_path, line, match):
+    root = _write(tmp_path / "s")
+    (root / "depth.txt").write_text(line + "\n")
+    with pytest.raises(DatasetError, match=match):
+        read_tum_rgbd(root)
+
+
+def test_listing_not_utf8_and_odd_files(tmp_path):
+    import os
+
+    root = _write(tmp_path / "s")
+    (root / "depth.txt").write_bytes(b"# caf\xe9\n1.0 depth/1.000000.png\n")
+    with pytest.raises(DatasetError, match=r"depth\.txt: byte 0xe9 at offset 5 is not UTF-8"):
+        read_tum_rgbd(root)
+    root = _write(tmp_path / "t")
+    (root / "groundtruth.txt").unlink()
+    os.symlink(tmp_path / "nonexistent", root / "groundtruth.txt")
+    with pytest.raises(DatasetError, match=r"groundtruth\.txt: a dangling link"):
+        read_tum_rgbd(root)
+    (root / "groundtruth.txt").unlink()
+    (root / "depth" / "1.100000.png").unlink()
+    (root / "depth" / "1.100000.png").mkdir()
+    with pytest.raises(DatasetError, match=r"1\.100000\.png: a folder; expected the depth image"):
+        read_tum_rgbd(root)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), -0.1, float("inf"), "0.1", True])
+def test_max_difference_is_checked(tmp_path, bad):
+    from cinav.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="max_difference: expected a finite number"):
+        associate([0.0], [0.0], max_difference=bad)
+    with pytest.raises(ConfigError, match="max_difference"):
+        read_tum_rgbd(_write(tmp_path / "s"), max_difference=bad)
+
+
+def test_huge_groundtruth_values_are_refused(tmp_path):
+    root = _write(tmp_path / "s")
+    (root / "groundtruth.txt").write_text("1.0 1e300 0 0 0 0 0 1\n")
+    with pytest.raises(DatasetError, match=r"groundtruth\.txt, line 1: position \(m\) beyond"):
+        read_tum_rgbd(root)

@@ -28,9 +28,9 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-from PIL import Image, UnidentifiedImageError
 
 from cinav.errors import DatasetError, InputError
+from cinav.io.files import open_image, read_text
 
 __all__ = [
     "DEFAULT_INTRINSICS",
@@ -158,7 +158,10 @@ def read_sevenscenes(folder: str | os.PathLike[str]) -> SevenScenesSequence:
         stem = depth_path.name[: -len(".depth.png")]
         poses.append(_read_pose(pose_dir / f"{stem}.pose.txt"))
     intr_path = root / "camera-intrinsics.txt"
-    intrinsics = _read_intrinsics(intr_path) if intr_path.is_file() else DEFAULT_INTRINSICS
+    # only a truly absent file means "use the defaults": a dangling link, a folder or a FIFO
+    # under that name is an error, not a silent fallback
+    present = intr_path.exists() or intr_path.is_symlink()
+    intrinsics = _read_intrinsics(intr_path) if present else DEFAULT_INTRINSICS
     return SevenScenesSequence(
         root, [p for _, p in frames], [f for f, _ in frames], np.stack(poses), intrinsics
     )
@@ -176,6 +179,10 @@ def looks_like_sevenscenes(path: str | os.PathLike[str]) -> bool:
         return False
 
 
+#: A depth camera's frame: 4096 × 4096 pixels at most (Kinect 640×480, SR-3000 176×144).
+_MAX_DEPTH_PIXELS = 4096 * 4096
+
+
 def read_depth_png(
     path: Path, units_per_metre: float = 1000.0, *, invalid: tuple[int, ...] = (0, 65535)
 ) -> np.ndarray:
@@ -184,13 +191,10 @@ def read_depth_png(
     7-Scenes stores millimetres with 0 and 65535 invalid (the defaults); TUM RGB-D stores
     1/5000 m with 0 invalid.
     """
-    try:
-        with Image.open(path) as im:
-            if im.mode not in ("I;16", "I;16B", "I"):
-                raise DatasetError(f"{path}: expected a 16-bit depth PNG, got mode {im.mode}")
-            raw = np.asarray(im).astype(np.uint32)
-    except (OSError, UnidentifiedImageError) as exc:
-        raise DatasetError(f"{path}: cannot read as a PNG image ({exc})") from exc
+    with open_image(path, what="a 16-bit depth PNG", max_pixels=_MAX_DEPTH_PIXELS) as im:
+        if im.mode not in ("I;16", "I;16B", "I"):
+            raise DatasetError(f"{path}: expected a 16-bit depth PNG, got mode {im.mode}")
+        raw = np.asarray(im).astype(np.uint32)
     depth = raw.astype(np.float32) / np.float32(units_per_metre)
     depth[np.isin(raw, invalid)] = np.nan
     return depth
@@ -274,12 +278,13 @@ def resample_to_sr3000(
 
 
 def _read_matrix(path: Path, shape: tuple[int, int], what: str) -> np.ndarray:
-    if not path.is_file():
+    if not path.exists() and not path.is_symlink():
         raise DatasetError(f"{path}: no such file ({what})")
+    text = read_text(path, what=f"a {what}", max_bytes=1 << 16)
     try:
-        rows = [ln.split() for ln in path.read_text().splitlines() if ln.strip()]
+        rows = [ln.split() for ln in text.splitlines() if ln.strip()]
         m = np.asarray([[float(v) for v in r] for r in rows], dtype=np.float64)
-    except (ValueError, OSError, UnicodeDecodeError) as exc:
+    except ValueError as exc:
         raise DatasetError(f"{path}: expected a {shape[0]}×{shape[1]} matrix of numbers") from exc
     if m.shape != shape or not np.all(np.isfinite(m)):
         raise DatasetError(
@@ -301,6 +306,24 @@ def _read_pose(path: Path) -> np.ndarray:
     return T
 
 
+#: Plausible pinhole intrinsics (pixels): a focal length of 1 to 100 000 pixels, the
+#: principal point within ±100 000 pixels; anything else is a broken file, not a camera.
+_FOCAL_RANGE = (1.0, 1e5)
+_CENTRE_BOUND = 1e5
+
+
 def _read_intrinsics(path: Path) -> tuple[float, float, float, float]:
     K = _read_matrix(path, (3, 3), "3×3 camera intrinsics K")
-    return (K[0, 0], K[1, 1], K[0, 2], K[1, 2])
+    fx, fy, cx, cy = float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2])
+    lo, hi = _FOCAL_RANGE
+    if not (lo <= fx <= hi and lo <= fy <= hi):
+        raise DatasetError(
+            f"{path}: focal lengths fx = {fx:g}, fy = {fy:g} pixels; expected {lo:g} to {hi:g}"
+        )
+    if abs(cx) > _CENTRE_BOUND or abs(cy) > _CENTRE_BOUND:
+        raise DatasetError(
+            f"{path}: principal point ({cx:g}, {cy:g}) is beyond ±{_CENTRE_BOUND:g} pixels"
+        )
+    if not np.allclose(K[2], [0, 0, 1]) or K[1, 0] != 0:
+        raise DatasetError(f"{path}: expected K = [[fx, s, cx], [0, fy, cy], [0, 0, 1]]")
+    return (fx, fy, cx, cy)

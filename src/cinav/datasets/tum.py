@@ -16,6 +16,7 @@ cy = 239.5.
 
 from __future__ import annotations
 
+import math
 import operator
 import os
 from dataclasses import dataclass
@@ -24,7 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from cinav.datasets.sevenscenes import read_depth_png
-from cinav.errors import DatasetError
+from cinav.errors import ConfigError, DatasetError, InputError
+from cinav.io.files import check_regular_file, read_text
 from cinav.io.trajectory import TumTrajectory, read_tum_trajectory
 
 __all__ = [
@@ -38,6 +40,8 @@ __all__ = [
 ]
 
 DEPTH_FACTOR = 5000.0
+#: Timestamps are Unix seconds: anything from 1970 to the year 2286 (1e10 s).
+_MAX_TIMESTAMP = 1e10
 TUM_INTRINSICS: tuple[float, float, float, float] = (525.0, 525.0, 319.5, 239.5)
 
 
@@ -102,6 +106,16 @@ def associate(query, reference, max_difference: float = 0.02) -> np.ndarray:
     """
     q = np.asarray(query, dtype=np.float64)
     r = np.asarray(reference, dtype=np.float64)
+    if isinstance(max_difference, bool) or not (
+        isinstance(max_difference, (int, float, np.floating, np.integer))
+        and math.isfinite(max_difference)
+        and max_difference >= 0
+    ):
+        raise ConfigError(
+            f"max_difference: expected a finite number of seconds >= 0, got {max_difference!r}"
+        )
+    if not (np.isfinite(q).all() and np.isfinite(r).all()):
+        raise InputError("associate: timestamps must be finite")
     if len(r) == 0:
         return np.full(len(q), -1, dtype=np.int64)
     order = np.argsort(r, kind="stable")
@@ -128,10 +142,12 @@ def read_tum_rgbd(folder: str | os.PathLike[str], *, max_difference: float = 0.0
     if not root.is_dir():
         raise DatasetError(f"{root}: no such folder (expected a TUM RGB-D sequence)")
     listing = root / "depth.txt"
-    if not listing.is_file():
+    if not listing.exists() and not listing.is_symlink():
         raise DatasetError(f"{listing}: no such file (TUM RGB-D depth list)")
+    associate([], [], max_difference)  # checks max_difference before any work
+    text = read_text(listing, what="a TUM RGB-D depth list ('timestamp filename' per line)")
     stamps, paths = [], []
-    for lineno, line in enumerate(listing.read_text().splitlines(), start=1):
+    for lineno, line in enumerate(text.splitlines(), start=1):
         s = line.strip()
         if not s or s.startswith("#"):
             continue
@@ -143,14 +159,21 @@ def read_tum_rgbd(folder: str | os.PathLike[str], *, max_difference: float = 0.0
         try:
             t = float(fields[0])
         except ValueError:
-            raise DatasetError(f"{listing}, line {lineno}: bad timestamp {fields[0]!r}") from None
+            t = math.nan
+        if not (math.isfinite(t) and 0 <= t < _MAX_TIMESTAMP):
+            raise DatasetError(
+                f"{listing}, line {lineno}: bad timestamp {fields[0]!r}; expected seconds "
+                f"from 0 to {_MAX_TIMESTAMP:g}"
+            )
         p = root / fields[1]
-        if not p.is_file():
+        if not p.exists() and not p.is_symlink():
             raise DatasetError(f"{listing}, line {lineno}: depth file {p} does not exist")
+        check_regular_file(p, what=f"the depth image listed on line {lineno} of {listing}")
         stamps.append(t)
         paths.append(p)
     gt_path = root / "groundtruth.txt"
-    gt: TumTrajectory | None = read_tum_trajectory(gt_path) if gt_path.is_file() else None
+    has_gt = gt_path.exists() or gt_path.is_symlink()  # a dangling link is an error, not "none"
+    gt: TumTrajectory | None = read_tum_trajectory(gt_path) if has_gt else None
     poses = np.full((len(stamps), 7), np.nan)
     if gt is not None and len(gt):
         idx = associate(stamps, gt.timestamps, max_difference)

@@ -56,6 +56,15 @@ class TumTrajectory:
         return len(self.timestamps)
 
 
+#: Bounds of a TUM file's values: Unix seconds up to 1e10 (the year 2286), positions within
+#: 1000 km, quaternion entries within 1e6 (they are normalised; 1e300 would overflow the norm).
+_TUM_BOUNDS = (
+    (slice(0, 1), 1e10, "timestamp"),
+    (slice(1, 4), 1e6, "position (m)"),
+    (slice(4, 8), 1e6, "quaternion entry"),
+)
+
+
 def read_tum_trajectory(path: str | os.PathLike[str]) -> TumTrajectory:
     """Read a TUM trajectory file.
 
@@ -69,6 +78,14 @@ def read_tum_trajectory(path: str | os.PathLike[str]) -> TumTrajectory:
     data, lines = read_numeric_rows(
         p, 8, "TUM trajectory files must have 8 entries per row ('t tx ty tz qx qy qz qw')"
     )
+    for cols, bound, what in _TUM_BOUNDS:
+        beyond = np.abs(data[:, cols]) > bound
+        if beyond.any():
+            k = int(np.flatnonzero(beyond.any(axis=1))[0])
+            raise DatasetError(
+                f"{p}, line {lines[k]}: {what} beyond ±{bound:g} "
+                f"({data[k, cols].tolist()}); expected a trajectory's values"
+            )
     norms = np.linalg.norm(data[:, 4:8], axis=1)
     if (norms < 1e-9).any():
         raise DatasetError(f"{p}, line {lines[int(np.argmax(norms < 1e-9))]}: zero quaternion")
