@@ -530,6 +530,7 @@ def test_a_chapter_failing_in_a_worker_is_recorded_as_in_process(tmp_path):
     # A worker that dies without a word is a failed chapter too, with its exit code.
     dies = res.chapters["dies"]
     assert dies.error_type == "WorkerDied" and "exited with code 3" in dies.error_message
+    assert dies.elapsed_s is not None and dies.elapsed_s >= 0
     assert top["chapters"]["dies"]["status"] == "failed"
     assert json.loads((tmp_path / "out" / "dies" / "results.json").read_text())["status"] == (
         "failed"

@@ -209,7 +209,7 @@ def _run_in_workers(
 ) -> None:
     context = multiprocessing.get_context("spawn")
     waiting = _schedule(list(result.chapters))
-    running: dict[str, tuple[BaseProcess, Connection]] = {}
+    running: dict[str, tuple[BaseProcess, Connection, float]] = {}
     try:
         while waiting or running:
             while waiting and len(running) < result.jobs:
@@ -223,18 +223,19 @@ def _run_in_workers(
                 )
                 worker.start()
                 sender.close()  # the worker holds the other end; EOF here means it is gone
-                running[name] = (worker, receiver)
-            ready = wait_for_any([conn for _, conn in running.values()])
-            for name in [n for n, (_, conn) in running.items() if conn in ready]:
-                done, conn = running.pop(name)
+                running[name] = (worker, receiver, time.perf_counter())
+            ready = wait_for_any([conn for _, conn, _ in running.values()])
+            for name in [n for n, (_, conn, _) in running.items() if conn in ready]:
+                done, conn, start = running.pop(name)
                 message = _receive(conn)
                 conn.close()
                 done.join()
                 run = result.chapters[name]
+                run.elapsed_s = time.perf_counter() - start  # the worker's own, if it sent one
                 _take_message(run, message, done.exitcode, params)
                 _finished(result, run, progress)
     except BaseException:
-        _stop([process for process, _ in running.values()])
+        _stop([process for process, _, _ in running.values()])
         raise
 
 
