@@ -152,7 +152,7 @@ def test_run_dataset_checks_outputs_before_work(walk, tmp_path):
     with pytest.raises(ConfigError, match="does not exist"):
         run_dataset(data, None, tmp_path / "no" / "est.tum")
     an_input = next(p for p in data.rglob("*") if p.is_file())
-    with pytest.raises(ConfigError, match="input files"):
+    with pytest.raises(ConfigError, match=r"out .*: is one of the inputs"):
         run_dataset(data, None, an_input)
     with pytest.raises(ConfigError, match="two outputs"):
         run_dataset(data, None, tmp_path / "a.tum", reference_out=tmp_path / "a.tum")
@@ -188,3 +188,26 @@ def test_reliability_threshold_word_is_a_config_error():
     a = np.ones((144, 176))
     with pytest.raises(ConfigError, match="threshold"):
         filter_points(a, a, a, a, a, threshold="thesis-ish")
+
+
+def test_run_dataset_in_memory_writes_nothing(walk, tmp_path):
+    root, _ = walk
+    before = sorted(p.name for p in (root / "walk").iterdir())
+    run = run_dataset(root / "walk", {"method": "besl", "max_frames": 4}, None)
+    assert run.trajectory is None and run.config_path is None and run.summary_path is None
+    assert run.result.matrices.shape == (4, 4, 4) and run.errors is not None
+    assert sorted(p.name for p in (root / "walk").iterdir()) == before
+
+
+def test_reference_out_without_a_reference_fails_before_any_file(walk, tmp_path):
+    import shutil
+
+    root, _ = walk
+    bare = tmp_path / "bare"
+    shutil.copytree(root / "walk", bare)
+    (bare / "poses_true.txt").unlink()
+    out = tmp_path / "o"
+    out.mkdir()
+    with pytest.raises(ConfigError, match="reference_out: .* has no"):
+        run_dataset(bare, {"max_frames": 3}, out / "e.tum", reference_out=out / "gt.tum")
+    assert list(out.iterdir()) == []

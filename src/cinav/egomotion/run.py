@@ -92,7 +92,7 @@ class EgomotionRun:
         Frames, method, prior, speed, degenerate frames and, with a reference, the errors of
         :func:`cinav.egomotion.metrics.trajectory_errors` (metres).
     trajectory, reference, summary_path, config_path : Path or None
-        The files written.
+        The files written (None: not asked for).
     written : ndarray (n, 4, 4)
         The poses in the estimate file (the robot's or the camera's; metres).
     """
@@ -100,7 +100,7 @@ class EgomotionRun:
     result: EgomotionResult
     config: RunConfig
     summary: dict[str, Any]
-    trajectory: Path
+    trajectory: Path | None
     reference: Path | None
     summary_path: Path | None
     config_path: Path | None
@@ -170,7 +170,9 @@ def _input_files(path: Path) -> set[Path]:
     return {path.resolve()}
 
 
-def check_outputs(dataset: str | os.PathLike[str], *outputs: str | os.PathLike[str] | None) -> None:
+def check_outputs(
+    dataset: str | os.PathLike[str], **outputs: str | os.PathLike[str] | None
+) -> None:
     """Refuse outputs that cannot be written, before any work starts.
 
     Each output's folder must exist and be writable; the output must not be a folder, one of
@@ -181,22 +183,15 @@ def check_outputs(dataset: str | os.PathLike[str], *outputs: str | os.PathLike[s
     ConfigError
         Naming the output and what is wrong.
     """
+    from cinav.io.files import check_output
+
     inputs = _input_files(Path(dataset))
     seen: set[Path] = set()
-    for out in outputs:
+    for option, out in outputs.items():
         if out is None:
             continue
-        p = Path(out)
-        parent = p.parent if str(p.parent) else Path(".")
-        if p.is_dir():
-            raise ConfigError(f"{p}: is a folder; expected an output file name")
-        if not parent.is_dir():
-            raise ConfigError(f"{p}: its folder {parent} does not exist")
-        if not os.access(parent, os.W_OK):
-            raise ConfigError(f"{p}: its folder {parent} is not writable")
+        p = check_output(out, option=option, inputs=inputs)
         r = p.resolve()
-        if r in inputs:
-            raise ConfigError(f"{p}: is one of the dataset's input files; choose another name")
         if r in seen:
             raise ConfigError(f"{p}: given for two outputs")
         seen.add(r)
@@ -228,8 +223,10 @@ def run_dataset(
     config : RunConfig, EgomotionConfig, mapping, YAML/JSON file, or a list of them
         A list is merged in order over the defaults for the data (robot or hand-held,
         :func:`resolve_run_config`); None: the defaults.
-    out : path
+    out : path or None
         The estimated path, a TUM trajectory (metres; the first kept frame is the origin).
+        None: no estimate file (the report and the benchmarks take the result in memory);
+        the config is then written only to an explicit ``config_out`` path.
     reference_out : path, optional
         Also write the data's reference path (TUM, first frame = origin).
     summary_out : path, optional
@@ -257,12 +254,17 @@ def run_dataset(
     from cinav.io import atomic_write_json, to_jsonable
     from cinav.io.trajectory import matrices_to_tum, write_tum_trajectory
 
-    if out is None:
-        raise ConfigError("out: the estimated trajectory's file name is required")
     if config_out is True:
-        config_out = default_config_path(out)
+        config_out = None if out is None else default_config_path(out)
     config_out = config_out or None
-    check_outputs(path, out, reference_out, summary_out, config_out, save_rrd)
+    check_outputs(
+        path,
+        out=out,
+        reference_out=reference_out,
+        summary_out=summary_out,
+        config_out=config_out,
+        save_rrd=save_rrd,
+    )
     layers = _as_layers(config)
     name = str(config) if isinstance(config, str | os.PathLike) else "config"
     first = resolve_run_config(True, layers, name=name)  # the data options, to open the data
@@ -270,10 +272,13 @@ def run_dataset(
     cfg = resolve_run_config(seq.planar, layers, name=name)
     if reference_out is not None and seq.reference is None:
         raise ConfigError(f"reference_out: {path} has no reference trajectory")
+    n = len(seq) if cfg.max_frames is None else min(cfg.max_frames, len(seq))
+    complete_reference = seq.reference is not None and bool(np.isfinite(seq.reference[:n]).all())
+    if reference_out is not None and not complete_reference:  # before any work or file
+        raise ConfigError(f"reference_out: {path} has no complete reference trajectory")
     ego = cfg.egomotion
     if ego.manhattan and not seq.planar:
         raise ConfigError(f"manhattan (--walls): needs a planar robot's sequence; {path} is 6-DoF")
-    n = len(seq) if cfg.max_frames is None else min(cfg.max_frames, len(seq))
     clouds = (seq.clouds[i] for i in range(n))
     rec = None
     if save_rrd is not None:
@@ -290,15 +295,17 @@ def run_dataset(
     )
     ts = seq.timestamps[:n]
     written = res.camera_matrices() if cfg.frame == "camera" else res.matrices
-    tr = matrices_to_tum(written, ts)
-    trajectory = write_tum_trajectory(
-        out,
-        ts,
-        tr.positions,
-        tr.quaternions,
-        header=f"cinav egomotion run {seq.name} --method {ego.method} --frame {cfg.frame} "
-        "(estimate)",
-    )
+    trajectory = None
+    if out is not None:
+        tr = matrices_to_tum(written, ts)
+        trajectory = write_tum_trajectory(
+            out,
+            ts,
+            tr.positions,
+            tr.quaternions,
+            header=f"cinav egomotion run {seq.name} --method {ego.method} --frame {cfg.frame} "
+            "(estimate)",
+        )
     summary: dict[str, Any] = {
         "dataset": str(path),
         "frames": n,
@@ -309,10 +316,10 @@ def run_dataset(
         "dof": res.dof,
         "frames_per_second": res.frames_per_second,
         "degenerate_frames": int(res.degenerate.sum()),
-        "trajectory": str(trajectory),
+        "trajectory": None if trajectory is None else str(trajectory),
     }
     reference = None
-    if seq.reference is not None and np.isfinite(seq.reference[:n]).all():
+    if complete_reference and seq.reference is not None:
         ref = relative_to_first(seq.reference[:n])
         summary["errors"] = trajectory_errors(res.matrices, ref)
         if reference_out is not None:
@@ -324,8 +331,6 @@ def run_dataset(
                 rq.quaternions,
                 header=f"reference of {seq.name} (first frame = origin)",
             )
-    elif reference_out is not None:
-        raise ConfigError(f"reference_out: {path} has no complete reference trajectory")
     if rec is not None:
         rec.trajectory(res.matrices, seq.reference[:n] if seq.reference is not None else None)
         rec.close()

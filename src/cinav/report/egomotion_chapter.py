@@ -79,14 +79,13 @@ def _real_depth(seed: int, quick: bool, data_dir: Path | None) -> dict[str, Any]
     """
     from cinav.datasets.depth_sequence import as_depth_sequence
     from cinav.datasets.shared import data_path
-    from cinav.egomotion.pipeline import default_config, run_egomotion
+    from cinav.egomotion import default_config, run_dataset
 
     folder = data_path(data_dir, *SEVENSCENES)
     if folder is None:
         return None
     seq = as_depth_sequence(folder, grid="sr3000", stride=3)
     n = min(len(seq), 100) if quick else len(seq)
-    clouds = [seq.clouds[i] for i in range(n)]
     gt = np.asarray(seq.reference[:n])
     rows = []
     static = np.tile(gt[:1], (n, 1, 1))
@@ -98,8 +97,10 @@ def _real_depth(seed: int, quick: bool, data_dir: Path | None) -> dict[str, Any]
         ),
         ("ES-6DoF on NG-100 codebooks", default_config(False, method="es", seed=seed)),
     ):
+        # the same driver as ``cinav egomotion run`` (in memory: no files written)
+        layers = {"grid": "sr3000", "stride": 3, "max_frames": n, "egomotion": cfg.to_dict()}
         t0 = time.perf_counter()
-        res = run_egomotion(clouds, cfg, planar=False)
+        res = run_dataset(folder, layers, None, config_out=None).result
         ms = 1000 * (time.perf_counter() - t0) / n
         rows.append({"method": label, "ape": 1000 * _ape(gt[0] @ res.matrices, gt), "ms": ms})
     return {"sequence": "/".join(SEVENSCENES), "frames": n, "stride": 3, "rows": rows}
@@ -353,7 +354,8 @@ def run_egomotion_chapter(
             f"SR-3000's 176 × 144 rays, every {real['stride']}rd frame, {real['frames']} "
             "frames, 6-DoF; APE after a rigid alignment against the ground truth. Not in the "
             "thesis (its walks are not available); `benchmarks/egomotion.py` runs today's "
-            "peers on the same frames.",
+            "peers on the same frames. The time per frame includes reading and resampling "
+            "the depth image (the run goes through the same driver as `cinav egomotion run`).",
             "",
             table(real["rows"], [("method", "method"), ("ape", "APE"), ("ms", "ms/frame")]),
             "",
