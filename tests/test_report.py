@@ -376,8 +376,8 @@ def test_the_report_chapters_take_the_data_root_and_not_the_environment(tmp_path
     from cinav.report import lattice_chapter, places_chapter
     from cinav.report.reproduce import _resolve
 
-    for name in ("lattice", "places", "optical-walks"):
-        assert "data_dir" in inspect.signature(_resolve(CHAPTERS[name])).parameters, name
+    for name, spec in CHAPTERS.items():
+        assert "data_dir" in inspect.signature(_resolve(spec)).parameters, name
     # A data root without GardensPoint: the sections say where they looked ...
     root = tmp_path / "root"
     (root / "places" / "gardens_point_walking" / "day_left").mkdir(parents=True)

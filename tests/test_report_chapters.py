@@ -38,7 +38,7 @@ def test_places_chapter_gardens_point(places_quick, gardens_point):
 def test_egomotion_chapter_quick():
     from cinav.report.egomotion_chapter import THESIS_TABLE_3_1, run_egomotion_chapter
 
-    res = run_egomotion_chapter(seed=0, quick=True)
+    res = run_egomotion_chapter(seed=0, quick=True, data_dir=shared_data_dir())
     rows = {r["method"]: r for r in res.results["table_3_1"]}
     odo = rows["odometry"]
     assert odo["t_final"] == THESIS_TABLE_3_1["odometry"][2]  # the thesis's number beside ours
