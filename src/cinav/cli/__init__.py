@@ -155,7 +155,7 @@ def _run(args: list[str]) -> int:
         print(f"cinav: error: {_one_line(exc)}", file=sys.stderr)
         return 1
     except _exception_types("Exit", "Exit") as exc:
-        return int(exc.exit_code)
+        return int(getattr(exc, "exit_code", 1))
     except _exception_types("Abort", "Abort"):
         print("Aborted!", file=sys.stderr)
         return 1

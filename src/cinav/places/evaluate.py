@@ -213,8 +213,8 @@ class EvaluationResult:
 
 
 def evaluate_traversals(
-    reference: Sequence[np.ndarray],
-    query: Sequence[np.ndarray],
+    reference: Sequence[np.ndarray] | np.ndarray,
+    query: Sequence[np.ndarray] | np.ndarray,
     *,
     method: str = "hog",
     filter: str | None = None,

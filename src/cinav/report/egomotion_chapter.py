@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from cinav.egomotion.evaluate import evaluate_planar_walk
+from cinav.errors import DatasetError
 from cinav.report.chapter import ChapterResult
 from cinav.report.markdown import table
 from cinav.simulate.tof_walk import simulate_tof_travel
@@ -86,6 +87,8 @@ def _real_depth(seed: int, quick: bool, data_dir: Path | None) -> dict[str, Any]
         return None
     seq = as_depth_sequence(folder, grid="sr3000", stride=3)
     n = min(len(seq), 100) if quick else len(seq)
+    if seq.reference is None:
+        raise DatasetError(f"{folder}: no ground-truth poses (expected 7-Scenes pose files)")
     gt = np.asarray(seq.reference[:n])
     rows = []
     static = np.tile(gt[:1], (n, 1, 1))

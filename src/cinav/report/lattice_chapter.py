@@ -209,7 +209,10 @@ def _real_walk_section(quick: bool, data_dir: Path | None) -> dict[str, Any]:
 
     frames = np.stack(
         [
-            np.asarray(Image.open(f).convert("L").resize((160, 90), Image.BILINEAR), float)
+            np.asarray(
+                Image.open(f).convert("L").resize((160, 90), Image.Resampling.BILINEAR),
+                dtype=np.float64,
+            )
             for f in sorted(walk.glob("*.jpg"))
         ]
     ).reshape(-1, 160 * 90)
