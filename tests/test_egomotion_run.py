@@ -208,6 +208,6 @@ def test_reference_out_without_a_reference_fails_before_any_file(walk, tmp_path)
     (bare / "poses_true.txt").unlink()
     out = tmp_path / "o"
     out.mkdir()
-    with pytest.raises(ConfigError, match="reference_out: .* has no"):
+    with pytest.raises(ConfigError, match=r"reference_out: .* has no"):
         run_dataset(bare, {"max_frames": 3}, out / "e.tum", reference_out=out / "gt.tum")
     assert list(out.iterdir()) == []
