@@ -141,3 +141,31 @@ def test_same_seed_same_bytes_including_the_mat_file(tmp_path):
     import scipy.io
 
     assert "secuenciaPuntos" in scipy.io.loadmat(tmp_path / "a" / "secuencia.mat")
+
+
+def test_tof_walk_config_round_trips_and_is_checked(tmp_path):
+    from cinav.config import load_config, save_config
+    from cinav.errors import ConfigError
+    from cinav.simulate.tof_walk import ToFOdometryModel, ToFWalkConfig
+    from cinav.tof.camera import SR3000
+    from cinav.tof.mount import Mount
+
+    cfg = ToFWalkConfig(
+        frame_spacing_m=0.2,
+        odometry=ToFOdometryModel(turn_sd=0.1),
+        mount=Mount(right_m=0.0),
+        camera=SR3000(fov_deg=(40.0, 30.0), outlier_fraction=0.0),
+    )
+    assert ToFWalkConfig.from_dict(cfg.to_dict()) == cfg
+    assert load_config(save_config(tmp_path / "c.yaml", cfg), ToFWalkConfig) == cfg
+    for bad, match in [
+        ({"frame_spacing_m": 0}, "frame_spacing_m"),
+        ({"odometry": {"slip_sd": -1}}, "slip_sd"),
+        ({"mount": {"height_m": float("nan")}}, "height_m"),
+        ({"camera": {"mixed_probability": 1.5}}, "mixed_probability"),
+        ({"camera": {"width": 100_000, "height": 100_000}}, "at most 4096"),
+        ({"camera": {"fov_deg": [0, 30]}}, r"fov_deg\[0\]"),
+        ({"backend": "gpu"}, "backend"),
+    ]:
+        with pytest.raises(ConfigError, match=match):
+            ToFWalkConfig.from_dict(bad)

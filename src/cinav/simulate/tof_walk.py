@@ -29,11 +29,13 @@ the same bytes and ``max_frames`` gives a prefix of the full walk.
 from __future__ import annotations
 
 import itertools
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from cinav._checks import check_real
+from cinav.config import Config
 from cinav.errors import ConfigError
 from cinav.geometry import to_start_frame as _to_start_frame
 from cinav.simulate.rooms import Room, cast
@@ -73,19 +75,55 @@ _ZZ = {
 
 
 @dataclass(frozen=True)
-class ToFOdometryModel:
-    """Odometry errors of the Pioneer (standard deviations of per-walk and per-step terms)."""
+class ToFOdometryModel(Config):
+    """Odometry errors of the Pioneer (standard deviations of per-walk and per-step terms).
 
-    scale_sd: float = 0.01  # per walk: common wheel-diameter error
-    turn_sd: float = 0.04  # per walk: heading error ∝ angle turned (wheelbase error)
-    drift_sd_rad_per_m: float = 0.004  # per walk: unequal wheels → heading drift
-    step_sd_m: float = 0.003  # per step, × √(step/m)
-    slip_sd: float = 0.03  # per step, × |turn| (slip while turning)
+    Attributes
+    ----------
+    scale_sd : float
+        Per walk: common wheel-diameter error (fraction of the distance).
+    turn_sd : float
+        Per walk: heading error proportional to the angle turned (wheelbase error).
+    drift_sd_rad_per_m : float
+        Per walk: heading drift of unequal wheels (rad per metre).
+    step_sd_m : float
+        Per step: translation noise, times √(step / m).
+    slip_sd : float
+        Per step: heading noise while turning, times |turn|.
+    """
+
+    scale_sd: float = 0.01
+    turn_sd: float = 0.04
+    drift_sd_rad_per_m: float = 0.004
+    step_sd_m: float = 0.003
+    slip_sd: float = 0.03
+
+    def __post_init__(self) -> None:
+        for f in ("scale_sd", "turn_sd", "drift_sd_rad_per_m", "step_sd_m", "slip_sd"):
+            check_real(f, getattr(self, f), high=10.0)
 
 
 @dataclass(frozen=True)
-class ToFWalkConfig:
-    """Everything that defines a simulated ToF walk besides room, path and seed."""
+class ToFWalkConfig(Config):
+    """Everything that defines a simulated ToF walk besides room, path and seed.
+
+    Attributes
+    ----------
+    frame_spacing_m : float
+        Travel between frames (m; table 3.1's 269 frames over room 125's walk: 0.1163).
+    corner_window_m : float
+        Length of path over which a corner is rounded (m).
+    wobble_m : float
+        Amplitude of the hand-driving wobble about the nominal path (m).
+    odometry : ToFOdometryModel
+        The odometry's error model.
+    mount : Mount
+        Where the camera sits on the robot.
+    camera : SR3000
+        The sensor model.
+    backend : str
+        Ray caster: ``"auto"`` (numba when installed), ``"numba"`` or ``"numpy"``.
+    """
 
     frame_spacing_m: float = 0.1163
     corner_window_m: float = 0.6
@@ -94,6 +132,17 @@ class ToFWalkConfig:
     mount: Mount = field(default_factory=Mount)
     camera: SR3000 = field(default_factory=SR3000)
     backend: str = "auto"
+
+    def __post_init__(self) -> None:
+        if check_real("frame_spacing_m", self.frame_spacing_m, high=10.0) == 0.0:
+            raise ConfigError(f"frame_spacing_m: expected > 0, got {self.frame_spacing_m!r}")
+        check_real("corner_window_m", self.corner_window_m, high=10.0)
+        check_real("wobble_m", self.wobble_m, high=1.0)
+        for name, cls in (("odometry", ToFOdometryModel), ("mount", Mount), ("camera", SR3000)):
+            if not isinstance(getattr(self, name), cls):
+                raise ConfigError(f"{name}: expected a {cls.__name__}, got {getattr(self, name)!r}")
+        if self.backend not in ("auto", "numba", "numpy"):
+            raise ConfigError(f"backend: expected auto, numba or numpy, got {self.backend!r}")
 
 
 def nominal_path(room_name: str, path: str) -> tuple[np.ndarray, bool]:
@@ -284,7 +333,7 @@ def simulate_tof_walk(
         "frames": len(t),
         "length_m": float(np.linalg.norm(np.diff(d[:, :2], axis=0), axis=1).sum()),
         "final_odometry_error_mm": float(np.linalg.norm(t.odometry[-1, :2] - t.true_poses[-1, :2])),
-        "config": asdict(cfg),
+        "config": cfg.to_dict(),
     }
     atomic_write_json(Path(folder) / "walk.json", meta)
     return Path(folder)

@@ -31,7 +31,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cinav.errors import InputError
+from cinav._checks import check_int, check_real
+from cinav.config import Config
+from cinav.errors import ConfigError, InputError
 
 __all__ = [
     "AMBIGUITY_RANGE_M",
@@ -98,7 +100,7 @@ def distance_sigma_mm(range_m: np.ndarray | float) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class SR3000:
+class SR3000(Config):
     """Parameters of the sensor model (defaults: the SR-3000 of the thesis).
 
     Amplitude units: a head-on target of reflectivity 1 at 1 m with the default exposure
@@ -108,6 +110,35 @@ class SR3000:
     wrapped (e.g. 9 m read as 1.5 m: R ≤ 60 000/81·1500 ≈ 1.1·10⁶) falls below it. The thesis
     does not give the camera's amplitude scale; this is our choice, made so that the
     thesis's threshold does what chapter 3 says it does.
+
+    Attributes
+    ----------
+    width, height : int
+        Pixels (the SR-3000's 176 × 144).
+    fov_deg : tuple of float
+        Horizontal and vertical field of view (degrees; 47.5 × 39.6).
+    modulation_hz : float
+        Modulation frequency (20 MHz: a 7.5 m ambiguity range).
+    exposure_s : float
+        Integration time (s).
+    amplitude_at_1m : float
+        Counts of a head-on reflectivity-1 target at 1 m with a 1/200 s exposure.
+    saturation : int
+        Largest amplitude count.
+    amplitude_read_noise : float
+        Read noise of the amplitude (counts).
+    max_sigma_mm : float
+        Cap of the range noise's standard deviation (mm).
+    mixed_threshold_m : float
+        Depth jump inside a pixel above which it may read a mixed range.
+    mixed_probability : float
+        Probability that such a pixel reads a mixture.
+    specular_probability : float
+        Probability that a specular surface sends a pixel a false range.
+    outlier_fraction : float
+        Fraction of pixels with a random range.
+    outlier_amplitude : float
+        Mean amplitude of those outliers (counts).
     """
 
     width: int = WIDTH
@@ -124,6 +155,29 @@ class SR3000:
     specular_probability: float = 0.6
     outlier_fraction: float = 0.002
     outlier_amplitude: float = 40.0
+
+    def __post_init__(self) -> None:
+        check_int("width", self.width, low=1)
+        check_int("height", self.height, low=1)
+        if self.width * self.height > 4096 * 4096:
+            raise ConfigError(
+                f"width × height: at most 4096² pixels, got {self.width}×{self.height}"
+            )
+        fov = tuple(self.fov_deg)
+        if len(fov) != 2:
+            raise ConfigError(f"fov_deg: expected (horizontal, vertical), got {self.fov_deg!r}")
+        for k, v in zip(("fov_deg[0]", "fov_deg[1]"), fov, strict=True):
+            if check_real(k, v, low=0.0, high=179.0) == 0.0:
+                raise ConfigError(f"{k}: expected a field of view > 0 degrees, got {v!r}")
+        object.__setattr__(self, "fov_deg", (float(fov[0]), float(fov[1])))
+        for name in ("modulation_hz", "exposure_s", "amplitude_at_1m", "max_sigma_mm"):
+            if check_real(name, getattr(self, name), high=1e12) == 0.0:
+                raise ConfigError(f"{name}: expected a number > 0, got {getattr(self, name)!r}")
+        check_int("saturation", self.saturation, low=1)
+        for name in ("amplitude_read_noise", "mixed_threshold_m", "outlier_amplitude"):
+            check_real(name, getattr(self, name), high=1e12)
+        for name in ("mixed_probability", "specular_probability", "outlier_fraction"):
+            check_real(name, getattr(self, name), high=1.0)
 
     @property
     def ambiguity_range_m(self) -> float:

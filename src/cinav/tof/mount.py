@@ -28,6 +28,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cinav._checks import check_real
+from cinav.config import Config
+
 __all__ = ["MOUNT_ROTATION", "RAW_TO_UPRIGHT", "Mount"]
 
 #: raw camera → robot rotation (columns: images of raw x, y, z)
@@ -37,12 +40,26 @@ RAW_TO_UPRIGHT = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
 
 
 @dataclass(frozen=True)
-class Mount:
-    """Where the camera sits on the robot (metres)."""
+class Mount(Config):
+    """Where the camera sits on the robot (metres).
+
+    Attributes
+    ----------
+    forward_m : float
+        Optical centre ahead of the rotation axis.
+    right_m : float
+        Optical centre right of the rotation axis (figure 3.8's corner loops).
+    height_m : float
+        Optical centre above the floor.
+    """
 
     forward_m: float = 0.10
     right_m: float = 0.15
     height_m: float = 0.35
+
+    def __post_init__(self) -> None:
+        for name in ("forward_m", "right_m", "height_m"):
+            check_real(name, getattr(self, name), low=-5.0, high=5.0)
 
     @property
     def offset_m(self) -> np.ndarray:
