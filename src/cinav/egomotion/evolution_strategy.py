@@ -278,7 +278,7 @@ def crossover(p1: np.ndarray, p2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _check_dof(dof: object) -> int:
     if isinstance(dof, bool) or dof not in (3, 6):
         raise ConfigError(f"dof: expected 3 (planar) or 6, got {dof!r}")
-    return int(dof)  # type: ignore[arg-type]
+    return int(dof)
 
 
 def _check_sigma(sigma: object, dof: int = 3) -> np.ndarray:

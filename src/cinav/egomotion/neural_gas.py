@@ -32,6 +32,8 @@ arithmetic; ``backend`` picks one and the tests check that they agree.
 from __future__ import annotations
 
 import numbers
+from collections.abc import Iterable
+from typing import Any, cast
 
 import numpy as np
 from sklearn.base import BaseEstimator
@@ -65,7 +67,8 @@ def _schedule(start: float, end: float, frac: np.ndarray | float) -> np.ndarray 
 
 def _check_pair(name: str, value: object) -> tuple[float, float]:
     try:
-        a, b = (float(v) for v in value)  # type: ignore[union-attr]
+        # cast: whatever ``value`` is, the except turns a failure into the ConfigError
+        a, b = (float(v) for v in cast("Iterable[Any]", value))
     except Exception:
         raise ConfigError(f"{name}: expected a pair (initial, final), got {value!r}") from None
     if not (np.isfinite(a) and np.isfinite(b) and a > 0 and b > 0):
@@ -236,14 +239,16 @@ class NeuralGas(BaseEstimator):
         """Fit the codebook to the samples ``X`` (n, d); returns self."""
         x = as_real_array("X", X, 2).astype(np.float64, copy=False)
         n = self.n_codevectors
-        if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 1:
+        n_value: object = n  # checked as object: mypy's int is no numbers.Integral
+        if isinstance(n_value, bool) or not isinstance(n_value, numbers.Integral) or n_value < 1:
             raise ConfigError(f"n_codevectors: expected a positive integer, got {n!r}")
         if self.mode not in _MODES:
             raise ConfigError(f"mode: expected one of {_MODES}, got {self.mode!r}")
         epochs = (
             self.n_epochs if self.n_epochs is not None else (5 if self.mode == "online" else 30)
         )
-        if isinstance(epochs, bool) or not isinstance(epochs, numbers.Integral) or epochs < 1:
+        e_value: object = epochs  # likewise
+        if isinstance(e_value, bool) or not isinstance(e_value, numbers.Integral) or e_value < 1:
             raise ConfigError(f"n_epochs: expected a positive integer, got {epochs!r}")
         eps = _check_pair("eps", self.eps)
         lam = _check_pair("lam", self.lam if self.lam is not None else (n / 2, 0.01))

@@ -24,8 +24,10 @@ The class works in the clouds' unit (mm) and takes arrays only; a live program a
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -38,6 +40,9 @@ from cinav.geometry import (
     rotation_angle,
 )
 from cinav.tof.mount import Mount
+
+if TYPE_CHECKING:
+    from cinav.egomotion.manhattan import ManhattanHeading
 
 __all__ = ["Egomotion", "StepResult", "register_step"]
 
@@ -110,23 +115,22 @@ def register_step(
     if method in ("es", "es-mean"):
         from cinav.egomotion.evolution_strategy import es_register
 
-        es = {
-            "rng": rng,
-            "fitness": "median" if method == "es" else "mean",
-            "backend": es_backend,
-            "max_generations": es_max_generations,
-        }
+        es = functools.partial(
+            es_register,
+            rng=rng,
+            fitness="median" if method == "es" else "mean",
+            backend=es_backend,
+            max_generations=es_max_generations,
+        )
         if planar:
             h0 = (init[0, 3], init[1, 3], float(np.arctan2(init[1, 0], init[0, 0])))
-            res = es_register(source, target, initial=h0, **es)
-            return planar_to_matrix4(res.transform[:3])
+            return planar_to_matrix4(es(source, target, initial=h0).transform[:3])
         from scipy.spatial.transform import Rotation
 
         from cinav.egomotion.evolution_strategy import transform_matrix
 
-        h0 = np.concatenate([init[:3, 3], Rotation.from_matrix(init[:3, :3]).as_euler("xyz")])
-        res = es_register(source, target, initial=h0, dof=6, **es)
-        return transform_matrix(res.transform)
+        h6 = np.concatenate([init[:3, 3], Rotation.from_matrix(init[:3, :3]).as_euler("xyz")])
+        return transform_matrix(es(source, target, initial=h6, dof=6).transform)
     from cinav.egomotion import genetic, icp
 
     d = source.shape[1]
@@ -274,7 +278,7 @@ class Egomotion:
         self._previous_code: np.ndarray | None = None
         self._key: _Keyframe | None = None
         self._last_step = np.eye(4)
-        self._manhattan = None
+        self._manhattan: ManhattanHeading | None = None
         if cfg.manhattan:
             if not self.planar:
                 raise ConfigError("manhattan: the wall heading needs planar motion (dof 'planar')")
@@ -318,14 +322,14 @@ class Egomotion:
             M = project_planar(M)
         voxels = None  # the frame's voxels, once computed (wall heading, new keyframe)
         if self._manhattan is not None:
-            M, voxels = self._wall_heading(cloud, ok, M, bad)
+            M, voxels = self._wall_heading(self._manhattan, cloud, ok, M, bad)
         self.poses_mm.append(self.poses_mm[-1] @ M)
         self.steps_mm.append(M)
         self.degenerate.append(bad)
         self.observability.append(obs)
         self._last_step = M
         if self._refine and ok and self._key is not None:
-            new_key = self._update_keyframe(cloud, voxels) or new_key
+            new_key = self._update_keyframe(self._key, cloud, voxels) or new_key
         self._previous_code = code if code is not None else self._previous_code
         return StepResult(i, self.poses_mm[-1].copy(), M.copy(), bad, obs, len(cloud), new_key)
 
@@ -424,10 +428,10 @@ class Egomotion:
         if self._key is None:
             self._key = self._make_keyframe(cloud, pred)
             return M_prior, True, False, float("nan"), self._key is not None
-        return (*self._register_to_keyframe(cloud, pred, M_prior), False)
+        return (*self._register_to_keyframe(self._key, cloud, pred, M_prior), False)
 
     def _register_to_keyframe(
-        self, cloud: np.ndarray, pred: np.ndarray, M_prior: np.ndarray
+        self, key: _Keyframe, cloud: np.ndarray, pred: np.ndarray, M_prior: np.ndarray
     ) -> tuple[np.ndarray, bool, bool, float]:
         """Point-to-plane ICP of the frame's voxels onto the keyframe, from ``pred``.
 
@@ -437,7 +441,7 @@ class Egomotion:
         """
         from cinav.egomotion.point_to_plane import point_to_plane_icp, voxel_downsample
 
-        cfg, key, last = self.config, self._key, self.poses_mm[-1]
+        cfg, last = self.config, self.poses_mm[-1]
         src = voxel_downsample(cloud, cfg.source_voxel_mm)
         if len(src) > cfg.source_points:
             src = src[self._rng.choice(len(src), cfg.source_points, replace=False)]
@@ -467,7 +471,7 @@ class Egomotion:
         return M, bad, flagged, obs
 
     def _wall_heading(
-        self, cloud: np.ndarray, ok: bool, M: np.ndarray, bad: bool
+        self, manhattan: ManhattanHeading, cloud: np.ndarray, ok: bool, M: np.ndarray, bad: bool
     ) -> tuple[np.ndarray, np.ndarray]:
         """Fuse the step's heading with the walls' orientation modulo 90° (cinav's).
 
@@ -486,17 +490,19 @@ class Egomotion:
         # degenerate frame took the prior's step (the odometry errs by % of a turn)
         turn = np.degrees(abs(rotation_angle(M)))
         sigma = 0.15 + (0.1 if bad else 0.05) * turn
-        fused = self._manhattan.update(heading, normals, step_sigma_deg=sigma)
+        fused = manhattan.update(heading, normals, step_sigma_deg=sigma)
         if fused != heading:
             c, s_ = np.cos(fused), np.sin(fused)
             pose[:2, :2] = [[c, -s_], [s_, c]]
             M = np.linalg.inv(last) @ pose
         return M, voxels
 
-    def _update_keyframe(self, cloud: np.ndarray, voxels: np.ndarray | None) -> bool:
-        """A new keyframe once the motion since the last exceeds the keyframe thresholds."""
+    def _update_keyframe(
+        self, key: _Keyframe, cloud: np.ndarray, voxels: np.ndarray | None
+    ) -> bool:
+        """A new keyframe once the motion since ``key`` exceeds the keyframe thresholds."""
         cfg = self.config
-        rel = np.linalg.inv(self._key.pose) @ self.poses_mm[-1]
+        rel = np.linalg.inv(key.pose) @ self.poses_mm[-1]
         if np.linalg.norm(rel[:3, 3]) > cfg.keyframe_mm or rotation_angle(rel) > np.radians(
             cfg.keyframe_deg
         ):

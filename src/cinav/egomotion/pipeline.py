@@ -185,7 +185,8 @@ def run_egomotion(
     t0 = time.perf_counter()
     for i, frame in enumerate(frames):
         step = None
-        if ego.prior == "odometry" and i > 0:
+        # odo is None only without odometry, and then Egomotion refuses prior="odometry"
+        if odo is not None and ego.prior == "odometry" and i > 0:
             step = np.linalg.inv(odo[i - 1]) @ odo[i]
         ego.register_frame(frame, step)
         if progress:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -279,7 +279,7 @@ def run_dataset(
     ego = cfg.egomotion
     if ego.manhattan and not seq.planar:
         raise ConfigError(f"manhattan (--walls): needs a planar robot's sequence; {path} is 6-DoF")
-    clouds = (seq.clouds[i] for i in range(n))
+    clouds: Iterator[np.ndarray] = (seq.clouds[i] for i in range(n))
     rec = None
     if save_rrd is not None:
         from cinav.viz.rerun_log import EgomotionRecording

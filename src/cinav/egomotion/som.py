@@ -17,6 +17,7 @@ components spanning ±2 standard deviations (the ordered start recommended in B.
 from __future__ import annotations
 
 import numbers
+from typing import Any
 
 import numpy as np
 from sklearn.base import BaseEstimator
@@ -86,7 +87,8 @@ class SOM(BaseEstimator):
         if rows < 1 or cols < 1:
             raise ConfigError(f"shape: expected positive sizes, got {self.shape!r}")
         ep = self.n_epochs
-        if isinstance(ep, bool) or not isinstance(ep, numbers.Integral) or ep < 1:
+        ep_value: object = ep  # checked as object: mypy's int is no numbers.Integral
+        if isinstance(ep_value, bool) or not isinstance(ep_value, numbers.Integral) or ep_value < 1:
             raise ConfigError(f"n_epochs: expected a positive integer, got {ep!r}")
         a0, a1 = (float(v) for v in self.alpha)
         s0, s1 = (
@@ -114,6 +116,6 @@ class SOM(BaseEstimator):
         return self
 
 
-def som(X: object, shape: tuple[int, int] = (10, 10), **kwargs: object) -> np.ndarray:
+def som(X: object, shape: tuple[int, int] = (10, 10), **kwargs: Any) -> np.ndarray:
     """Fit a :class:`SOM` to ``X`` and return its codebook, shape (rows * cols, d)."""
     return SOM(shape, **kwargs).fit(X).codebook_

@@ -22,9 +22,11 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import Protocol
 
 import cv2
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cinav._checks import check_int, check_random_state, check_real
 from cinav.config import Config
@@ -554,9 +556,19 @@ def _draw_robot(img, cam, box, robot, faces, top, par, g, shift) -> None:
     cv2.fillConvexPoly(img, duv, tuple(int(c) for c in par.caster_rgb), cv2.LINE_AA, shift)
 
 
+class _Overlaid(Protocol):
+    """What :func:`render_overlay` reads of a perception (``segments`` is optional)."""
+
+    @property
+    def boxes(self) -> ArrayLike: ...
+
+    @property
+    def curvature(self) -> ArrayLike: ...
+
+
 def render_overlay(
     image: np.ndarray,
-    perception: object,
+    perception: _Overlaid,
     state_labels: list[str] | None = None,
 ) -> np.ndarray:
     """Draw the thesis's overlays (figure 4.5) on a copy of ``image``.

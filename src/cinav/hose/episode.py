@@ -319,7 +319,7 @@ def _result(
     )
 
 
-def _nanmean(values: list[float]) -> float:
+def _nanmean(values: Sequence[float | None]) -> float:
     arr = np.asarray([v for v in values if v is not None], dtype=float)
     arr = arr[np.isfinite(arr)]
     return float(arr.mean()) if arr.size else math.nan

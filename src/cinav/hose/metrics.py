@@ -9,6 +9,8 @@ avoid the hose tightening and causing dragging between robots" (attachment force
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from cinav.errors import InputError
@@ -328,7 +330,7 @@ class EpisodeMetrics:
         """Mean hose force (N) on each robot's bearing, shape (3,)."""
         return self._force_sum / max(self.n_states, 1)
 
-    def summary(self) -> dict[str, object]:
+    def summary(self) -> dict[str, Any]:
         """The metrics as plain Python numbers and lists (JSON-ready)."""
         return {
             "n_states": self.n_states,

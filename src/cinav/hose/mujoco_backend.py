@@ -26,6 +26,7 @@ import itertools
 import numbers
 import os
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -440,7 +441,8 @@ class MujocoLighting(Config):
     def __post_init__(self) -> None:
         for name in ("ambient", "fill", "lamp"):
             value = getattr(self, name)
-            if not (isinstance(value, numbers.Real) and 0.0 <= value <= 1.0):
+            # cast: typeshed's numbers.Real has no float operations (a no-op at run time)
+            if not (isinstance(value, numbers.Real) and 0.0 <= cast(float, value) <= 1.0):
                 raise ConfigError(f"{name}: expected a light level in [0, 1], got {value!r}")
 
 

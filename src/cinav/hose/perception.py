@@ -592,17 +592,19 @@ def _geodesic_path(pix: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.nd
     shape = tuple(pix.max(axis=0) - lo + 2)
     grid = np.full(shape, -1, dtype=np.int64)
     grid[pix[:, 0] - lo[0], pix[:, 1] - lo[1]] = np.arange(len(pix))
-    rows, cols, wts = [], [], []
+    row_parts, col_parts, wt_parts = [], [], []
     for du in (-1, 0, 1):
         for dv in (-1, 0, 1):
             if du == 0 and dv == 0:
                 continue
             j = grid[pix[:, 0] - lo[0] + du, pix[:, 1] - lo[1] + dv]
             ok = j >= 0
-            rows.append(np.flatnonzero(ok))
-            cols.append(j[ok])
-            wts.append(np.full(int(ok.sum()), np.hypot(du, dv)))
-    rows, cols, wts = np.concatenate(rows), np.concatenate(cols), np.concatenate(wts)
+            row_parts.append(np.flatnonzero(ok))
+            col_parts.append(j[ok])
+            wt_parts.append(np.full(int(ok.sum()), np.hypot(du, dv)))
+    rows = np.concatenate(row_parts)
+    cols = np.concatenate(col_parts)
+    wts = np.concatenate(wt_parts)
     graph = coo_matrix((wts, (rows, cols)), shape=(len(pix), len(pix))).tocsr()
     d_a = dijkstra(graph, indices=np.flatnonzero(start), min_only=True)
     d_b = dijkstra(graph, indices=np.flatnonzero(end), min_only=True)

@@ -490,7 +490,8 @@ class Transmitter:
         ids = [_check_robot_id(r, "robot_ids") for r in robot_ids]
         if not ids or len(set(ids)) != len(ids):
             raise ConfigError(f"robot_ids: expected distinct ids in 1..9, got {list(robot_ids)}")
-        if isinstance(repeats, bool) or not isinstance(repeats, numbers.Integral) or repeats < 1:
+        count: object = repeats  # checked as object: mypy's int is no numbers.Integral
+        if isinstance(count, bool) or not isinstance(count, numbers.Integral) or count < 1:
             raise ConfigError(f"repeats: expected an int >= 1, got {repeats!r}")
         self.robot_ids = tuple(ids)
         self.repeats = int(repeats)

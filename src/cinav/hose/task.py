@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import numbers
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from scipy.optimize import brentq
@@ -71,7 +72,8 @@ class TaskParams(Config):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, numbers.Real):
                 raise ConfigError(f"{name}: expected a real number, got {value!r}")
-            if not np.isfinite(value):
+            # cast: typeshed's numbers.Real has no float operations (a no-op at run time)
+            if not np.isfinite(cast(float, value)):
                 raise ConfigError(f"{name}: expected a finite number, got {value!r}")
         if self.time_limit_s <= 0:
             raise ConfigError(f"time_limit_s: expected a number > 0, got {self.time_limit_s!r}")

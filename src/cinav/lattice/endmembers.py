@@ -54,6 +54,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Literal, overload
 
 import numpy as np
 from sklearn.base import BaseEstimator
@@ -498,6 +499,24 @@ class OnlineEIHA(BaseEstimator):
         self.signatures_ = state.signatures.copy()
         self.n_endmembers_ = state.size
         return self
+
+
+@overload
+def laam_endmembers(
+    X: object, n_endmembers: int, *, return_indices: Literal[False] = False
+) -> np.ndarray: ...
+
+
+@overload
+def laam_endmembers(
+    X: object, n_endmembers: int, *, return_indices: Literal[True]
+) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+@overload
+def laam_endmembers(
+    X: object, n_endmembers: int, *, return_indices: bool
+) -> np.ndarray | tuple[np.ndarray, np.ndarray]: ...
 
 
 def laam_endmembers(

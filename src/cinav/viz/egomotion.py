@@ -8,7 +8,10 @@ import numpy as np
 
 __all__ = ["error_figure", "path_figure", "plot_error_along_path", "plot_paths"]
 
-_STYLE = {"true": dict(color="0.3", lw=2.5, alpha=0.5), "odometry": dict(color="tab:gray", ls="--")}
+_STYLE: dict[str, dict[str, object]] = {
+    "true": dict(color="0.3", lw=2.5, alpha=0.5),
+    "odometry": dict(color="tab:gray", ls="--"),
+}
 
 
 def plot_paths(ax, paths: Mapping[str, np.ndarray], *, title: str | None = None):

@@ -6,6 +6,7 @@ Behind the ``viz`` extra (``pip install cinav[viz]``, rerun-sdk); imported only 
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
@@ -32,7 +33,9 @@ class EgomotionRecording:
     :meth:`close`, so an interrupted run leaves no half-written ``.rrd``.
     """
 
-    def __init__(self, path: str | Path, *, name: str = "cinav", max_points: int = 20000):
+    def __init__(
+        self, path: str | os.PathLike[str], *, name: str = "cinav", max_points: int = 20000
+    ):
         rr = _rerun()
         self.path = Path(path)
         self._tmp = self.path.with_name(f".{self.path.name}.tmp")
