@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated
 
@@ -129,7 +130,7 @@ def run(
         "max_frames": max_frames,
         "frame": frame,
     }
-    layers = [_CLI_DEFAULTS]
+    layers: list[Mapping[str, object]] = [_CLI_DEFAULTS]
     if config_file is not None:
         layers.append(read_mapping(config_file))
     layers.append({k: v for k, v in explicit.items() if v is not None})
@@ -201,13 +202,13 @@ def evaluate(
         errs = trajectory_errors(planar_path(E), planar_path(R), align=align)
     else:
         errs = trajectory_errors(E, R, align=align)
-    errs = errs | {"associated_frames": int(keep.sum()), "planar": planar, "align": align}
+    summary = errs | {"associated_frames": int(keep.sum()), "planar": planar, "align": align}
     if json_out is not None:
-        atomic_write_json(json_out, errs)
+        atomic_write_json(json_out, summary)
     typer.echo(
-        f"{errs['associated_frames']} frames: ATE {errs['ate_rmse_m']:.4f} m, "
-        f"RPE {errs['rpe_trans_m']:.4f} m / {errs['rpe_rot_deg']:.3f}°, "
-        f"mean {errs['mean_error_m']:.4f} m, final {errs['final_error_m']:.4f} m"
+        f"{summary['associated_frames']} frames: ATE {summary['ate_rmse_m']:.4f} m, "
+        f"RPE {summary['rpe_trans_m']:.4f} m / {summary['rpe_rot_deg']:.3f}°, "
+        f"mean {summary['mean_error_m']:.4f} m, final {summary['final_error_m']:.4f} m"
     )
 
 

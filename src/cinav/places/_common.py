@@ -10,8 +10,8 @@ LHAM matcher and ``feature=`` of the feature matcher are now ``method=``, as in
 from __future__ import annotations
 
 import warnings
-from collections.abc import Mapping
-from typing import Any
+from collections.abc import Iterable, Mapping
+from typing import Any, cast
 
 from cinav._checks import check_int
 from cinav.errors import ConfigError
@@ -31,7 +31,7 @@ def check_size(name: str, size: object) -> tuple[int, int]:
     """A ``(width, height)`` pair of integers ≥ 1, as a tuple."""
     if isinstance(size, (str, bytes)) or not hasattr(size, "__len__") or len(size) != 2:
         raise ConfigError(f"{name}: expected (width, height), got {size!r}")
-    w, h = size  # type: ignore[misc]
+    w, h = cast("Iterable[object]", size)  # sized, as checked; unpacked as before
     return (check_int(f"{name}[0]", w, low=1), check_int(f"{name}[1]", h, low=1))
 
 

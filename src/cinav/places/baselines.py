@@ -111,8 +111,8 @@ class BaselineResult:
 
 def run_baselines(
     map_frames: np.ndarray,
-    map_labels: Sequence[int],
-    queries: Mapping[str, tuple[np.ndarray, Sequence[int]]],
+    map_labels: Sequence[int] | np.ndarray,
+    queries: Mapping[str, tuple[np.ndarray, Sequence[int] | np.ndarray]],
     *,
     pca_components: int = 50,
     random_state: int = 0,

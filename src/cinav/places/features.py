@@ -31,8 +31,10 @@ Decisions
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 from PIL import Image
 
 from cinav.errors import ConfigError, InputError
@@ -54,7 +56,9 @@ def _as_frames(name: str, frames: object) -> np.ndarray:
     if F.ndim == 2:
         F = F[None]
     if F.ndim != 3 or F.shape[0] == 0:
-        raise InputError(f"{name}: expected frames of shape (n, h, w), got {np.shape(frames)}")
+        raise InputError(
+            f"{name}: expected frames of shape (n, h, w), got {np.shape(cast(ArrayLike, frames))}"
+        )
     if not np.isfinite(F).all():
         raise InputError(f"{name}: frames hold NaN or infinite values")
     return F

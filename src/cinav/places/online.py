@@ -17,8 +17,10 @@ meant as a distance along the route, which needs route order.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 from sklearn.base import BaseEstimator
 
 from cinav.errors import InputError
@@ -31,7 +33,9 @@ __all__ = ["OnlineLandmarks", "assign_landmarks", "select_landmarks"]
 def _features_2d(name: str, X: object) -> np.ndarray:
     F = np.asarray(X, dtype=np.float64)
     if F.ndim != 2 or F.shape[0] == 0:
-        raise InputError(f"{name}: expected features of shape (n, d), got {np.shape(X)}")
+        raise InputError(
+            f"{name}: expected features of shape (n, d), got {np.shape(cast(ArrayLike, X))}"
+        )
     return F
 
 

@@ -46,8 +46,9 @@ within it, which is what recall@1 within ±2 frames asks for.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from sklearn.decomposition import PCA
@@ -489,7 +490,7 @@ def convex_protocol(
 
 
 def run_convex_protocol(
-    walk: object,
+    walk: Any,  # duck-typed: an OpticalWalk's travels and positions, else (frames, positions)
     config: ConvexProtocolConfig | None = None,
 ) -> ConvexProtocolResult:
     """The section 2.4 protocol on a walk: frames are subsampled, downsampled, then run.
@@ -541,8 +542,8 @@ MATCH_METHODS = ("convex", "pca")
 
 
 def match_traversals(
-    reference_frames: object,
-    query_frames: object,
+    reference_frames: Iterable[np.ndarray],
+    query_frames: Iterable[np.ndarray],
     *,
     method: str = "convex",
     size: tuple[int, int] = (157, 61),

@@ -279,6 +279,8 @@ def match_traversals(
     if len(reference_frames) == 0 or len(query_frames) == 0:
         raise InputError("match_traversals: no reference or no query frames")
     ref_ids = np.arange(0, len(reference_frames), int(step))
+    ref: np.ndarray | list[np.ndarray]
+    qry: np.ndarray | list[np.ndarray]
     if size is not None:
         ref = prepare_frames([reference_frames[int(i)] for i in ref_ids], size)
         qry = prepare_frames(list(query_frames), size)

@@ -15,8 +15,10 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cinav.errors import ConfigError, InputError
 
@@ -152,7 +154,9 @@ def binarise(
     if X.ndim == 3:
         X = X.mean(axis=2)
     if X.ndim != 2 or X.size == 0:
-        raise InputError(f"binarise: expected a 2-D image, got shape {np.shape(image)}")
+        raise InputError(
+            f"binarise: expected a 2-D image, got shape {np.shape(cast(ArrayLike, image))}"
+        )
     if int(downsample) != downsample or int(downsample) < 1:
         raise ConfigError(f"binarise: downsample must be an integer ≥ 1, got {downsample!r}")
     if int(blob_size) != blob_size or int(blob_size) < 1:

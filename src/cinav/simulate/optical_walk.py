@@ -45,9 +45,10 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -56,7 +57,7 @@ from cinav.config import Config
 from cinav.errors import ConfigError, DatasetError, InputError
 from cinav.geometry import to_start_frame as _to_start_frame
 from cinav.simulate import _kernels as K
-from cinav.simulate.building import NOMINAL_PATHS, building_for_walk
+from cinav.simulate.building import NOMINAL_PATHS, Building, building_for_walk
 from cinav.simulate.render import BACKENDS, Camera, Lighting, Scene
 
 __all__ = [
@@ -79,13 +80,16 @@ def _check_range(name: str, pair: object, *, integer: bool = False) -> tuple:
     """A ``(lo, hi)`` pair with ``0 < lo ≤ hi``, as a tuple."""
     if isinstance(pair, (str, bytes)) or not hasattr(pair, "__len__") or len(pair) != 2:
         raise ConfigError(f"{name}: expected a pair (lo, hi), got {pair!r}")
+    values = cast("Iterable[object]", pair)  # sized, as checked; iterated as before
+    lo: float
+    hi: float
     if integer:
-        lo, hi = (check_int(f"{name}[{i}]", v, low=1) for i, v in enumerate(pair))
+        lo, hi = (check_int(f"{name}[{i}]", v, low=1) for i, v in enumerate(values))
     else:
-        lo, hi = (check_positive(f"{name}[{i}]", v) for i, v in enumerate(pair))
+        lo, hi = (check_positive(f"{name}[{i}]", v) for i, v in enumerate(values))
     if not 0 < lo <= hi:
-        raise ConfigError(f"{name} must be 0 < lo ≤ hi, got {tuple(pair)}")
-    return tuple(pair)
+        raise ConfigError(f"{name} must be 0 < lo ≤ hi, got {tuple(values)}")
+    return tuple(values)
 
 
 @dataclass(frozen=True)
@@ -387,10 +391,10 @@ def _travel_lighting(
     spec: WalkSpec, rng: np.random.Generator, cfg: OpticalWalkConfig, n: int
 ) -> tuple[Lighting, np.ndarray, np.ndarray]:
     """The travel's lighting and its per-frame sun and exposure factors (n,)."""
-    common = {"noise_sigma": cfg.noise_sigma, "blur": cfg.blur}
     if not spec.natural_light:
         window = 1.0 if spec.number == 1 else 0.7
-        return Lighting(window_level=window, **common), np.ones(n), np.ones(n)
+        lit = Lighting(window_level=window, noise_sigma=cfg.noise_sigma, blur=cfg.blur)
+        return lit, np.ones(n), np.ones(n)
     overcast = rng.random() < 0.2
     lighting = Lighting(
         ambient=float(rng.uniform(0.55, 0.95)),
@@ -399,7 +403,8 @@ def _travel_lighting(
         sun_azimuth_deg=float(rng.uniform(190.0, 330.0)),
         sun_elevation_deg=float(rng.uniform(12.0, 40.0)),
         window_level=float(rng.uniform(0.8, 1.6)),
-        **common,
+        noise_sigma=cfg.noise_sigma,
+        blur=cfg.blur,
     )
     i = np.arange(n)
     clouds = np.ones(n)
@@ -426,7 +431,7 @@ class TravelFrames:
 
     def __init__(
         self,
-        building_factory: Callable[[], object],
+        building_factory: Callable[[], Building],
         camera: Camera,
         lighting: Lighting,
         world_poses: np.ndarray,

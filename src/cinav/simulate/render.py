@@ -235,7 +235,8 @@ def sun_intervals(
     H = building.ceiling_height_m
     excl = np.full(n, -1) if exclude is None else np.asarray(exclude)
     e = b - a
-    taus, svals = [], []
+    taus: list[np.ndarray | None] = []
+    svals: list[np.ndarray | None] = []
     for j in range(len(a)):
         den = q[0] * e[j, 1] - q[1] * e[j, 0]
         if den == 0 or kind[j] == "glass":
@@ -252,26 +253,27 @@ def sun_intervals(
     tau_w = np.full(n, np.inf)
     g0 = np.zeros(n)
     g1 = np.zeros(n)
-    for j in np.flatnonzero(kind == "window"):
-        if taus[j] is None:
+    for jw in np.flatnonzero(kind == "window"):
+        tau_j = taus[jw]
+        if tau_j is None:
             continue
-        nearer = taus[j] < tau_w
-        tau_w = np.where(nearer, taus[j], tau_w)
-        g0 = np.where(nearer, glass[j, 0], g0)
-        g1 = np.where(nearer, glass[j, 1], g1)
+        nearer = tau_j < tau_w
+        tau_w = np.where(nearer, tau_j, tau_w)
+        g0 = np.where(nearer, glass[jw, 0], g0)
+        g1 = np.where(nearer, glass[jw, 1], g1)
     found = np.isfinite(tau_w)
     rise = np.where(found, tau_w, 0.0) * tan_e
     lo = np.where(found, g0 - rise, 0.0)
     hi = np.where(found, np.minimum(g1, H) - rise, 0.0)
     # nearer objects remove the heights they shadow
     for j in range(len(a)):
-        if taus[j] is None or kind[j] == "window":
+        tau_j, s = taus[j], svals[j]
+        if tau_j is None or s is None or kind[j] == "window":  # s is None where tau_j is
             continue
-        hit = found & (taus[j] < tau_w) & (lo < hi)
+        hit = found & (tau_j < tau_w) & (lo < hi)
         if not hit.any():
             continue
-        s = svals[j]
-        rise_j = np.where(hit, taus[j], 0.0) * tan_e
+        rise_j = np.where(hit, tau_j, 0.0) * tan_e
         b_lo = z0[j, 0] + (z0[j, 1] - z0[j, 0]) * s - rise_j
         b_hi = z1[j, 0] + (z1[j, 1] - z1[j, 0]) * s - rise_j
         covers_lo = hit & (b_lo <= lo) & (b_hi > lo)
@@ -453,8 +455,8 @@ class Scene:
                 azimuth_deg=lt.sun_azimuth_deg,
                 elevation_deg=lt.sun_elevation_deg,
             )
-            z = 0.001
-            self._lmap = ((lo <= z) & (hi > z)).astype(np.float64).reshape(gh, gw)
+            z_floor = 0.001
+            self._lmap = ((lo <= z_floor) & (hi > z_floor)).astype(np.float64).reshape(gh, gw)
         else:
             self._lmap = np.zeros((2, 2))
         self._floor_sun = math.sin(math.radians(lt.sun_elevation_deg))

@@ -31,6 +31,7 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -173,7 +174,7 @@ def _densify(v: np.ndarray, closed: bool, step: float = 0.01) -> np.ndarray:
 
 def _smooth(p: np.ndarray, k: int, closed: bool) -> np.ndarray:
     ker = np.ones(k) / k
-    mode = "wrap" if closed else "edge"
+    mode: Literal["wrap", "edge"] = "wrap" if closed else "edge"
     q = np.pad(p, ((k // 2, k - 1 - k // 2), (0, 0)), mode=mode)
     return np.stack([np.convolve(q[:, i], ker, mode="valid") for i in range(2)], axis=1)
 
