@@ -1,4 +1,4 @@
-"""``cinav reproduce`` chapter 3: egomotion from ToF frames (tables 3.1, 3.2; figures 3.8–3.11).
+"""``cinav reproduce`` chapter 3: egomotion from ToF frames (tables 3.1, 3.2; figures 3.2–3.11).
 
 The thesis's walk (269 frames, wall following in the 88 m² room 125, its Pioneer's odometry)
 is not available; :mod:`cinav.simulate.tof_walk` renders the same kind of walk with exact
@@ -116,6 +116,51 @@ def _ape(poses: np.ndarray, gt: np.ndarray) -> float:
     return absolute_trajectory_error(poses[:, :3, 3], gt[:, :3, 3], align="rigid")
 
 
+def _sensor_figures(walk: Any, seed: int) -> dict[str, Any]:
+    """Figures 3.2–3.6 on one frame of the simulated walk.
+
+    The frame is the one of the first 40 (among those keeping ≥ 2000 points, enough for the
+    codebooks) whose reliability threshold (eq. 3.1) removes the largest share of returns:
+    the thesis's figure 3.2 shows a door whose far side reads "very low … due an ambiguous
+    reading". Before the filter: every pixel with a return; after: the
+    cloud the pipeline registers (reliability and floor filters, Algorithm 3.1 steps 2–3). The
+    SOM has the thesis's 20 × 20 grid (figure 3.5) and the Neural Gas its 200 codevectors
+    (figure 3.6).
+    """
+    from cinav.egomotion.neural_gas import NeuralGas
+    from cinav.egomotion.som import SOM
+    from cinav.tof.mount import RAW_TO_UPRIGHT
+    from cinav.tof.reliability import reliability_mask
+    from cinav.viz.egomotion import cloud_figure, codebook_figure, sensor_images_figure
+
+    def unreliable(i: int) -> float:
+        returns = walk.distances[i] > 0
+        kept = reliability_mask(walk.amplitudes[i], walk.distances[i])
+        return float((returns & ~kept).sum() / max(int(returns.sum()), 1))
+
+    usable = [i for i in range(min(40, len(walk))) if len(walk.clouds_camera[i]) >= 2000]
+    k = max(usable or [0], key=unreliable)
+    raw = np.stack([walk.x[k], walk.y[k], walk.z[k]], axis=-1).reshape(-1, 3).astype(float)
+    before = raw[walk.distances[k].reshape(-1) > 0] @ RAW_TO_UPRIGHT.T
+    after = walk.clouds_camera[k]
+    som = SOM((20, 20), random_state=seed).fit(after)
+    ng = NeuralGas(200, random_state=seed).fit(after)
+    return {
+        "figure_3_2_intensity_distance.png": sensor_images_figure(
+            walk.amplitudes[k], walk.distances[k], title=f"Fig. 3.2: frame {k} of the walk"
+        ),
+        "figure_3_3_3_4_cloud_filtering.png": cloud_figure(
+            [
+                (f"Fig. 3.3: every return ({len(before)} points)", before),
+                (f"Fig. 3.4: after the reliability and floor filters ({len(after)} pts)", after),
+            ]
+        ),
+        "figure_3_5_3_6_som_neural_gas.png": codebook_figure(
+            after, som.codebook_, (20, 20), ng.codebook_
+        ),
+    }
+
+
 def _errors_along(poses: np.ndarray, true: np.ndarray) -> np.ndarray:
     return np.linalg.norm(np.asarray(poses)[:, :2] - true[:, :2], axis=1) / 1000.0
 
@@ -124,9 +169,9 @@ def run_egomotion_chapter(
     *, seed: int = 0, quick: bool = False, data_dir: Path | None = None
 ) -> ChapterResult:
     """Simulate the walks, run every method, and regenerate tables 3.1, 3.2 and figures
-    3.8–3.11. ``quick``: the first 80 frames of room 125 CW, 400 codevectors on 20 frames, no
-    other walks. ``data_dir``: the real-data root (``--data``); with the 7-Scenes sequence
-    under it, its APE on the SR-3000 grid is added."""
+    3.2–3.6 and 3.8–3.11. ``quick``: the first 80 frames of room 125 CW, 400 codevectors on
+    20 frames, no other walks. ``data_dir``: the real-data root (``--data``); with the
+    7-Scenes sequence under it, its APE on the SR-3000 grid is added."""
     from cinav.viz import png_bytes
     from cinav.viz.egomotion import error_figure, path_figure
 
@@ -262,6 +307,7 @@ def run_egomotion_chapter(
             ]
         ),
     }
+    figs |= _sensor_figures(walk, seed)
     figures = {k: png_bytes(f) for k, f in figs.items()}
     real = _real_depth(seed, quick, data_dir)
 
@@ -363,6 +409,13 @@ def run_egomotion_chapter(
             table(real["rows"], [("method", "method"), ("ape", "APE"), ("ms", "ms/frame")]),
             "",
         ]
+    lines += [
+        "Figures 3.2–3.6 are drawn on one frame of the simulated walk (the frame whose "
+        "reliability threshold removes most returns: a far wall read wrapped inside the 7.5 m "
+        "ambiguity range, as beyond the door of the thesis's figure 3.2). Figure 3.1, the "
+        "optical camera's view, has no counterpart: the ToF rooms have no optical camera.",
+        "",
+    ]
     lines += [f"![{k}]({k})" for k in figures] + [""]
     return ChapterResult(
         name="egomotion",
