@@ -66,3 +66,20 @@ def test_writes_a_short_walk_and_prints_a_summary(tmp_path, capsys):
     assert "already exists" in capsys.readouterr().err
     assert main([*args, "--max-frames", "2", "--overwrite"]) == 0
     assert len(list((out / "01").glob("*.bmp"))) == 2
+
+
+def test_tof_walk_profile_option(tmp_path, capsys):
+    pytest.importorskip("cinav.datasets.tof_walk")
+    out = tmp_path / "w"
+    args = ["simulate", "tof-walk", "--room", "125", "--path", "cw", "--max-frames", "2"]
+    assert main([*args, "--out", str(out), "--profile", "thesis"]) == 0
+    assert "profile thesis: written to" in capsys.readouterr().out
+    assert json.loads((out / "walk.json").read_text())["profile"] == "thesis"
+    assert main([*args, "--out", str(tmp_path / "d")]) == 0  # today's walks by default
+    assert json.loads((tmp_path / "d" / "walk.json").read_text())["profile"] == "dense"
+    capsys.readouterr()
+    rc = main([*args, "--out", str(tmp_path / "x"), "--profile", "2009"])
+    _, err = capsys.readouterr()
+    assert rc == 1
+    assert err.splitlines() == ["cinav: error: profile must be one of thesis, dense, got '2009'"]
+    assert not (tmp_path / "x").exists()

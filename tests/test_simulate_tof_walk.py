@@ -169,3 +169,163 @@ def test_tof_walk_config_round_trips_and_is_checked(tmp_path):
     ]:
         with pytest.raises(ConfigError, match=match):
             ToFWalkConfig.from_dict(bad)
+
+
+# --- issue 14: walks recorded as the thesis recorded them (capture model, odometry, profiles) --
+
+
+def _profile_walk(room, path, seed, profile):
+    """True and odometry poses (start frame) as simulate_tof_travel makes them, no frames."""
+    from cinav.simulate.tof_walk import TOF_WALK_PROFILES, _odometry, _to_start_frame
+
+    cfg = TOF_WALK_PROFILES[profile]
+    ss_path, ss_odo, _ = np.random.SeedSequence(seed).spawn(3)
+    w = _world_poses(room, path, np.random.default_rng(ss_path), cfg)
+    o = _odometry(w, np.random.default_rng(ss_odo), cfg.odometry)
+    return w, _to_start_frame(w), _to_start_frame(o)
+
+
+@pytest.mark.parametrize("room", ["125", "126", "empty"])
+@pytest.mark.parametrize("path", ["cw", "ccw", "zz"])
+def test_capture_never_exceeds_its_travel_or_turn_increment(room, path):
+    from cinav.simulate.tof_walk import TOF_WALK_PROFILES
+
+    cap = TOF_WALK_PROFILES["thesis"].capture
+    w, _, _ = _profile_walk(room, path, 0, "thesis")
+    step = np.linalg.norm(np.diff(w[:, :2], axis=0), axis=1)
+    turn = np.degrees(np.abs(np.diff(w[:, 2])))
+    assert step.max() <= cap.max_travel_m + 1e-9
+    assert turn.max() <= cap.max_turn_deg + 1e-9
+    # and every frame is taken because one of the two was reached (bar the straight-line
+    # chord being a little shorter than the arc travelled)
+    reached = (step > cap.max_travel_m - 2e-3) | (turn > cap.max_turn_deg - 1e-6)
+    assert reached.all()
+
+
+def test_capture_by_hand_on_a_quarter_circle():
+    from cinav.simulate.tof_walk import CaptureModel, _capture_positions
+
+    # 1 m of straight path, then a left arc of 100° at 300°/m (30° per 0.1 m), then 0.067 m
+    # straight: travel 0.25 m or turn 30° → travel frames at 0, 0.25, …, 1.0, then turn
+    # frames every 0.1 m of arc (30°, 60°, 90°); the rest reaches neither.
+    s = np.linspace(0, 1.4, 1401)
+    th = np.clip((s - 1.0) * np.pi / 0.6, 0, np.radians(100))
+    got = _capture_positions(s, th, CaptureModel(max_travel_m=0.25, max_turn_deg=30.0))
+    np.testing.assert_allclose(got, [0, 0.25, 0.5, 0.75, 1.0, 1.1, 1.2, 1.3], atol=1e-9)
+
+
+def test_thesis_capture_gives_table_3_1s_269_frames_and_caps_the_corners():
+    n = [len(_profile_walk("125", "cw", s, "thesis")[0]) for s in range(3)]
+    assert n == [269, 269, 269]
+    w, _, _ = _profile_walk("125", "cw", 0, "dense")
+    assert np.degrees(np.abs(np.diff(w[:, 2]))).max() > 25  # today's walk turned past it
+
+
+def test_thesis_odometry_statistics_fall_in_the_calibrated_band():
+    # Calibrated on seeds 0–99 (room 125 CW): mean error 2585 mm = table 3.1's (fitted),
+    # final 4651 mm (table 3.1: 5255, not fitted); seed-to-seed sd 1836 and 3635 mm. Here,
+    # on 40 seeds the calibration never saw, the 40-walk means must lie within 3 standard
+    # errors (3 sd / √40: ±871 and ±1724 mm) of table 3.1's mean and final errors.
+    mean_e, final_e = [], []
+    for seed in range(100, 140):
+        _, t, o = _profile_walk("125", "cw", seed, "thesis")
+        e = np.linalg.norm(o[:, :2] - t[:, :2], axis=1)
+        mean_e.append(e.mean())
+        final_e.append(e[-1])
+    assert abs(np.mean(mean_e) - 2585) < 3 * 1836 / np.sqrt(40)
+    assert abs(np.mean(final_e) - 5255) < 3 * 3635 / np.sqrt(40)
+    # and the dense profile's odometry is far better than the thesis's (the issue's 5×)
+    dense = [
+        np.linalg.norm(o[:, :2] - t[:, :2], axis=1).mean()
+        for _, t, o in (_profile_walk("125", "cw", s, "dense") for s in range(100, 140))
+    ]
+    assert np.mean(dense) < np.mean(mean_e) / 3
+
+
+def test_thesis_odometry_errs_most_at_the_turns():
+    # D.2.2: "The greater errors ... are introduced at the turning points": the heading
+    # error a frame adds is larger where the robot turns than on the straights
+    turning, straight = [], []
+    for seed in range(10):
+        _, t, o = _profile_walk("125", "cw", seed, "thesis")
+        dth = np.diff(t[:, 2])
+        err = np.abs(np.diff(o[:, 2]) - dth)
+        turning.append(err[np.abs(dth) > 5].mean())
+        straight.append(err[np.abs(dth) < 1].mean())
+    assert np.mean(turning) > 10 * np.mean(straight)
+
+
+def test_dense_profile_is_the_walk_of_before_the_profiles():
+    import hashlib
+
+    from cinav.simulate.tof_walk import TOF_WALK_PROFILES, _odometry
+
+    assert TOF_WALK_PROFILES["dense"] == ToFWalkConfig()
+    # sha256 of the world poses and the odometry written before the capture model existed
+    for (room, path, seed), want in {
+        ("125", "cw", 0): "722a77ee4987b8e35da5",
+        ("126", "zz", 2): "97f0249c1ef36544ac4f",
+        ("empty", "ccw", 1): "6f376d0dfd3f8302db4a",
+    }.items():
+        ss_path, ss_odo, _ = np.random.SeedSequence(seed).spawn(3)
+        cfg = TOF_WALK_PROFILES["dense"]
+        w = _world_poses(room, path, np.random.default_rng(ss_path), cfg)
+        o = _odometry(w, np.random.default_rng(ss_odo), cfg.odometry)
+        assert hashlib.sha256(w.tobytes() + o.tobytes()).hexdigest()[:20] == want
+
+
+def test_profile_is_chosen_and_recorded_in_walk_json(tmp_path):
+    from cinav.errors import ConfigError
+    from cinav.simulate.tof_walk import (
+        TOF_WALK_PROFILES,
+        profile_name,
+        simulate_tof_travel,
+        simulate_tof_walk,
+    )
+
+    a = simulate_tof_travel("125", "cw", 1, max_frames=2, profile="thesis")
+    b = simulate_tof_travel("125", "cw", 1, 2, TOF_WALK_PROFILES["thesis"])
+    assert a.profile == b.profile == "thesis"
+    np.testing.assert_array_equal(a.distances, b.distances)
+    np.testing.assert_array_equal(a.odometry, b.odometry)
+    assert simulate_tof_travel("125", "cw", 1, max_frames=1).profile == "dense"
+    assert profile_name(ToFWalkConfig(backend="numpy")) == "dense"
+    assert profile_name(ToFWalkConfig(wobble_m=0.0)) == "custom"
+    with pytest.raises(ConfigError, match="profile must be one of thesis, dense"):
+        simulate_tof_travel("125", "cw", profile="2009")
+    with pytest.raises(ConfigError, match="not both"):
+        simulate_tof_travel("125", "cw", config=ToFWalkConfig(), profile="thesis")
+    for profile in ("thesis", "dense"):
+        folder = simulate_tof_walk(
+            "125", "cw", tmp_path / profile, seed=1, max_frames=2, profile=profile
+        )
+        meta = json.loads((folder / "walk.json").read_text())
+        assert meta["profile"] == profile
+        assert ToFWalkConfig.from_dict(meta["config"]) == TOF_WALK_PROFILES[profile]
+    with pytest.raises(ConfigError, match="profile"):
+        simulate_tof_walk("125", "cw", tmp_path / "bad", profile="nope")
+    assert not (tmp_path / "bad").exists()
+
+
+def test_capture_config_round_trips_and_is_checked(tmp_path):
+    from cinav.config import load_config, save_config
+    from cinav.errors import ConfigError
+    from cinav.simulate.tof_walk import TOF_WALK_PROFILES, CaptureModel
+
+    for cfg in TOF_WALK_PROFILES.values():
+        assert ToFWalkConfig.from_dict(cfg.to_dict()) == cfg
+        assert load_config(save_config(tmp_path / "c.yaml", cfg), ToFWalkConfig) == cfg
+    cfg = ToFWalkConfig(capture=CaptureModel(max_travel_m=0.3, max_turn_deg=10.0))
+    assert ToFWalkConfig.from_dict(cfg.to_dict()) == cfg
+    assert cfg.to_dict()["capture"] == {"max_travel_m": 0.3, "max_turn_deg": 10.0}
+    assert ToFWalkConfig().to_dict()["capture"] is None
+    for bad, match in [
+        ({"capture": {"max_travel_m": 0}}, "max_travel_m"),
+        ({"capture": {"max_turn_deg": -1}}, "max_turn_deg"),
+        ({"capture": {"max_turn_deg": 270}}, "max_turn_deg"),
+        ({"capture": {"every": 3}}, "every"),
+    ]:
+        with pytest.raises(ConfigError, match=match):
+            ToFWalkConfig.from_dict(bad)
+    with pytest.raises(ConfigError, match="capture"):
+        ToFWalkConfig(capture=0.1)  # type: ignore[arg-type]

@@ -91,6 +91,14 @@ def tof_walk(
         int | None, typer.Option("--max-frames", help="Keep only the first N frames.")
     ] = None,
     overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the folder.")] = False,
+    profile: Annotated[
+        str,
+        typer.Option(
+            "--profile",
+            help="thesis: frames and odometry as the thesis recorded them (chapter 3's walks); "
+            "dense: a frame every 116 mm of path, the walks before the profiles.",
+        ),
+    ] = "dense",
 ) -> None:
     """Simulate a ToF walk of appendix E (SR-3000 on the Pioneer) and write it."""
     from cinav.errors import ConfigError
@@ -100,5 +108,7 @@ def tof_walk(
         raise ConfigError(f"--seed must be ≥ 0, got {seed}")
     if max_frames is not None and max_frames < 1:
         raise ConfigError(f"--max-frames must be ≥ 1, got {max_frames}")
-    folder = simulate_tof_walk(room, path, out, seed, max_frames, overwrite=overwrite)
-    typer.echo(f"room {room}, path {path}, seed {seed}: written to {folder}")
+    folder = simulate_tof_walk(
+        room, path, out, seed, max_frames, overwrite=overwrite, profile=profile
+    )
+    typer.echo(f"room {room}, path {path}, seed {seed}, profile {profile}: written to {folder}")

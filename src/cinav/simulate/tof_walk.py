@@ -9,14 +9,21 @@ Table 3.1 uses a 269-frame wall-following walk in the 88 m² room (125).
 1. **Path.** A per-room polyline ~0.7–1.0 m from the walls (clear of the columns and the
    furniture piles of :mod:`cinav.simulate.rooms`), CCW the CW loop reversed, densified,
    with a small random lateral wobble, and corners rounded by a moving average (0.6 m);
-   heading = tangent. Frames every ``frame_spacing_m`` (0.1163 m: the room-125 loop of
-   ≈ 31.2 m gives 269 frames).
+   heading = tangent. Frames: in the ``thesis`` profile, where the operator would have
+   pressed the key (:class:`CaptureModel`: after 0.1168 m of travel or 23.75° of turn,
+   whichever first); in the ``dense`` profile, every ``frame_spacing_m`` (0.1163 m: the
+   room-125 loop of ≈ 31.2 m gives 269 frames), whatever the turn.
 2. **Camera.** Robot pose → camera pose through :class:`cinav.tof.mount.Mount` (lying on
    its side, right of the rotation axis), rays cast by :func:`cinav.simulate.rooms.cast`,
    measured by :func:`cinav.tof.camera.measure`.
 3. **Odometry.** True increments (forward, turn) corrupted per walk by a scale error, a
    heading error proportional to the angle turned (the largest error: the turns), a heading
    drift per metre, and per-step noise with extra slip while turning; integrated again.
+   The ``thesis`` profile's turn terms are calibrated on table 3.1's odometry row
+   (:class:`ToFOdometryModel`).
+
+Profiles (:data:`TOF_WALK_PROFILES`): ``thesis`` (chapter 3's walks) and ``dense`` (the
+walks before the capture model; the default, so a seed gives the bytes it always gave).
 4. **Clouds.** :func:`cinav.tof.reliability.filter_points` (R ≥ 6·10⁶, floor below 10 mm).
 
 Poses (``true_poses``, ``odometry``): (n, 3) x mm, y mm, θ degrees in the frame of the
@@ -29,7 +36,7 @@ the same bytes and ``max_frames`` gives a prefix of the full walk.
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal
 
@@ -47,10 +54,14 @@ from cinav.tof.reliability import filter_points
 
 __all__ = [
     "PATHS",
+    "TOF_WALK_PROFILES",
+    "CaptureModel",
     "ToFOdometryModel",
     "ToFTravel",
     "ToFWalkConfig",
     "nominal_path",
+    "profile_config",
+    "profile_name",
     "simulate_tof_travel",
     "simulate_tof_walk",
 ]
@@ -79,6 +90,22 @@ _ZZ = {
 class ToFOdometryModel(Config):
     """Odometry errors of the Pioneer (standard deviations of per-walk and per-step terms).
 
+    The defaults are the ``dense`` profile's (today's walks, an odometry ~5× better than the
+    thesis's). The ``thesis`` profile (:data:`TOF_WALK_PROFILES`) keeps the straight-line
+    terms and scales the two turn terms, ``turn_sd`` and ``slip_sd``, by one common factor
+    (4.86: ``turn_sd`` 0.194, ``slip_sd`` 0.146), because D.2.2 puts the errors at the turns:
+    "The greater errors relative to the nominal path of the robot are introduced at the
+    turning points, while straight portions of the path are relatively well represented by
+    the odometry readings." (3.3 agrees: "odometry obtains a better estimation on the pure
+    lineal displacement sections of the path".) The factor is the one number fitted: the
+    mean position error over the frames of room 125 CW under the thesis capture, averaged
+    over seeds 0–99, equals table 3.1's odometry mean error, 2585 mm (its accumulated error,
+    695602 mm, is that mean times 269 frames); the final error is not fitted and comes out at
+    4651 mm (table 3.1: 5255). Only that row was looked at, and the same model serves every
+    room and path. Table 3.1's errors are against the measured nominal path; these are
+    against the simulator's true path. Procedure and figures: benchmarks/NOTES.md, "ToF walk
+    profiles".
+
     Attributes
     ----------
     scale_sd : float
@@ -105,13 +132,57 @@ class ToFOdometryModel(Config):
 
 
 @dataclass(frozen=True)
+class CaptureModel(Config):
+    """When the operator took a frame: after a given travel or a given turn, whichever first.
+
+    C.4.2: "when the operator hits 'space' key, the program will acquire a frame from the 3D
+    camera and ask the robot for odometry data of the position". The thesis gives no rate; it
+    gives what the frames had to keep and how many there were:
+
+    - ``max_turn_deg`` = 23.75° = half the SR-3000's 47.5° horizontal field of view (3.1:
+      "its field of view of 47.5 x 39.6 degrees"), the largest turn between frames that keeps
+      half of the view in common, because (3.3) "If the overlapping areas of the consecutive
+      frames cover less than 50% of the points in the set, the algorithm will be unable to
+      achieve an optimal solution". Decision: the bound is for a pure rotation about the
+      camera; the camera's offset from the rotation axis and the travel during the turn are
+      not charged to it (the thesis gives no finer rule), so this is the largest turn an
+      operator keeping the ES's 50 % would press at.
+    - ``max_travel_m`` = 0.1168 m: the travel that gives "the sample path of 269 frames"
+      (table 3.2) of the "wall-following tour around one big sized (88 m^2) empty room" (3.3)
+      on :func:`nominal_path` ``("125", "cw")``, with the turn rule above adding the corner
+      frames (mean of seeds 0–9: 269.0 frames; see benchmarks/NOTES.md, "ToF walk
+      profiles").
+
+    Attributes
+    ----------
+    max_travel_m : float
+        Path travelled since the last frame that triggers the next one (m).
+    max_turn_deg : float
+        Heading change since the last frame that triggers the next one (degrees).
+    """
+
+    max_travel_m: float = 0.1168
+    max_turn_deg: float = 23.75
+
+    def __post_init__(self) -> None:
+        for name, high in (("max_travel_m", 10.0), ("max_turn_deg", 180.0)):
+            if check_real(name, getattr(self, name), high=high) == 0.0:
+                raise ConfigError(f"{name}: expected > 0, got {getattr(self, name)!r}")
+
+
+@dataclass(frozen=True)
 class ToFWalkConfig(Config):
     """Everything that defines a simulated ToF walk besides room, path and seed.
 
     Attributes
     ----------
     frame_spacing_m : float
-        Travel between frames (m; table 3.1's 269 frames over room 125's walk: 0.1163).
+        Travel between frames when ``capture`` is None (m; table 3.1's 269 frames over room
+        125's walk: 0.1163).
+    capture : CaptureModel or None
+        None: a frame every ``frame_spacing_m`` of path, whatever the turn (the ``dense``
+        profile); a :class:`CaptureModel`: a frame after its travel or its turn, whichever
+        first (the ``thesis`` profile; ``frame_spacing_m`` is then unused).
     corner_window_m : float
         Length of path over which a corner is rounded (m).
     wobble_m : float
@@ -127,6 +198,7 @@ class ToFWalkConfig(Config):
     """
 
     frame_spacing_m: float = 0.1163
+    capture: CaptureModel | None = None
     corner_window_m: float = 0.6
     wobble_m: float = 0.03
     odometry: ToFOdometryModel = field(default_factory=ToFOdometryModel)
@@ -139,11 +211,52 @@ class ToFWalkConfig(Config):
             raise ConfigError(f"frame_spacing_m: expected > 0, got {self.frame_spacing_m!r}")
         check_real("corner_window_m", self.corner_window_m, high=10.0)
         check_real("wobble_m", self.wobble_m, high=1.0)
+        if self.capture is not None and not isinstance(self.capture, CaptureModel):
+            raise ConfigError(f"capture: expected a CaptureModel or None, got {self.capture!r}")
         for name, cls in (("odometry", ToFOdometryModel), ("mount", Mount), ("camera", SR3000)):
             if not isinstance(getattr(self, name), cls):
                 raise ConfigError(f"{name}: expected a {cls.__name__}, got {getattr(self, name)!r}")
         if self.backend not in ("auto", "numba", "numpy"):
             raise ConfigError(f"backend: expected auto, numba or numpy, got {self.backend!r}")
+
+
+TOF_WALK_PROFILES: dict[str, ToFWalkConfig] = {
+    "thesis": ToFWalkConfig(
+        capture=CaptureModel(),
+        odometry=ToFOdometryModel(turn_sd=0.194, slip_sd=0.146),
+    ),
+    "dense": ToFWalkConfig(),
+}
+"""Named walk settings. ``thesis``: frames as the thesis's operator took them
+(:class:`CaptureModel`) and odometry calibrated on table 3.1's odometry row
+(:class:`ToFOdometryModel`); the walks of chapter 3. ``dense``: the walks before the
+capture model, a frame every ``frame_spacing_m`` of path (turns of up to ~29° per frame at
+the corners) and an odometry ~5× better than the thesis's; the default of
+:func:`simulate_tof_travel` and of ``cinav simulate tof-walk``, byte-identical to the walks
+written before the profiles existed."""
+
+
+def profile_config(profile: str) -> ToFWalkConfig:
+    """The :class:`ToFWalkConfig` of a named profile (a key of :data:`TOF_WALK_PROFILES`)."""
+    if profile not in TOF_WALK_PROFILES:
+        raise ConfigError(f"profile must be one of {', '.join(TOF_WALK_PROFILES)}, got {profile!r}")
+    return TOF_WALK_PROFILES[profile]
+
+
+def profile_name(config: ToFWalkConfig) -> str:
+    """The name of the profile ``config`` equals (the backend aside), else ``"custom"``."""
+    for name, cfg in TOF_WALK_PROFILES.items():
+        if replace(config, backend=cfg.backend) == cfg:
+            return name
+    return "custom"
+
+
+def _resolve(config: ToFWalkConfig | None, profile: str | None) -> ToFWalkConfig:
+    if config is not None and profile is not None:
+        raise ConfigError("give a config or a profile, not both")
+    if config is not None:
+        return config
+    return profile_config("dense" if profile is None else profile)
 
 
 def nominal_path(room_name: str, path: str) -> tuple[np.ndarray, bool]:
@@ -179,9 +292,10 @@ def _smooth(p: np.ndarray, k: int, closed: bool) -> np.ndarray:
     return np.stack([np.convolve(q[:, i], ker, mode="valid") for i in range(2)], axis=1)
 
 
-def _world_poses(
+def _dense_path(
     room_name: str, path: str, rng: np.random.Generator, cfg: ToFWalkConfig
-) -> np.ndarray:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The walked path every ~1 cm: arc length s (m), points (m, 2) m and heading θ (rad)."""
     v, closed = nominal_path(room_name, path)
     p = _densify(v, closed)
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
@@ -200,11 +314,49 @@ def _world_poses(
     if closed:
         p = np.vstack([p, p[:1]])
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
-    n = int(np.floor(s[-1] / cfg.frame_spacing_m)) + 1
-    sf = np.arange(n) * cfg.frame_spacing_m
-    xy = np.stack([np.interp(sf, s, p[:, 0]), np.interp(sf, s, p[:, 1])], axis=1)
     d = np.gradient(p, axis=0)
-    th = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+    return s, p, np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+
+
+def _capture_positions(s: np.ndarray, th: np.ndarray, cap: CaptureModel) -> np.ndarray:
+    """Arc lengths of the frames: the first where travel or turn reaches its increment.
+
+    The pose between two dense points is their linear interpolation, so each threshold is
+    met exactly on the segment that crosses it.
+    """
+    travel, turn = cap.max_travel_m, np.radians(cap.max_turn_deg)
+    out = [float(s[0])]
+    s0, th0 = float(s[0]), float(th[0])
+    for j in range(1, len(s)):
+        ds_j, dth_j = s[j] - s0, th[j] - th0
+        if ds_j < travel and abs(dth_j) < turn:
+            continue
+        a, b = s[j - 1], s[j]
+        f = 1.0
+        if ds_j >= travel:
+            f = min(f, (s0 + travel - a) / (b - a))
+        if abs(dth_j) >= turn:
+            goal = th0 + np.copysign(turn, dth_j)
+            if th[j] != th[j - 1]:
+                f = min(f, (goal - th[j - 1]) / (th[j] - th[j - 1]))
+        f = min(max(f, 0.0), 1.0)
+        s0 = float(a + f * (b - a))
+        th0 = float(th[j - 1] + f * (th[j] - th[j - 1]))
+        out.append(s0)
+    return np.array(out)
+
+
+def _world_poses(
+    room_name: str, path: str, rng: np.random.Generator, cfg: ToFWalkConfig
+) -> np.ndarray:
+    """World robot poses (n, 3) x m, y m, θ rad of the frames of one walk."""
+    s, p, th = _dense_path(room_name, path, rng, cfg)
+    if cfg.capture is None:
+        n = int(np.floor(s[-1] / cfg.frame_spacing_m)) + 1
+        sf = np.arange(n) * cfg.frame_spacing_m
+    else:
+        sf = _capture_positions(s, th, cfg.capture)
+    xy = np.stack([np.interp(sf, s, p[:, 0]), np.interp(sf, s, p[:, 1])], axis=1)
     return np.column_stack([xy, np.interp(sf, s, th)])
 
 
@@ -246,6 +398,7 @@ class ToFTravel:
     world_poses: np.ndarray  # (n, 3) m, m, rad, room plan
     clouds_camera: list[np.ndarray]  # (k_i, 3) mm, upright camera frame
     clouds_robot: list[np.ndarray]  # (k_i, 3) mm, robot frame
+    profile: str = "dense"  # the TOF_WALK_PROFILES name of the config, or "custom"
 
     def __len__(self) -> int:
         return len(self.odometry)
@@ -270,9 +423,15 @@ def simulate_tof_travel(
     seed: int = 0,
     max_frames: int | None = None,
     config: ToFWalkConfig | None = None,
+    *,
+    profile: str | None = None,
 ) -> ToFTravel:
-    """Simulate one walk of appendix E in room ``"125"``, ``"126"`` or ``"empty"``."""
-    cfg = config or ToFWalkConfig()
+    """Simulate one walk of appendix E in room ``"125"``, ``"126"`` or ``"empty"``.
+
+    ``config`` or ``profile`` (a name of :data:`TOF_WALK_PROFILES`) sets the walk; with
+    neither, the ``dense`` profile. Chapter 3's walks: ``profile="thesis"``.
+    """
+    cfg = _resolve(config, profile)
     name = str(room)
     if seed < 0:
         raise ConfigError(f"seed must be ≥ 0, got {seed}")
@@ -300,7 +459,7 @@ def simulate_tof_travel(
         cr.append(r)
     return ToFTravel(
         name, path, seed, amp, dist, xs, ys, zs, _to_start_frame(odo_world),
-        _to_start_frame(world), world, cc, cr,
+        _to_start_frame(world), world, cc, cr, profile_name(cfg),
     )  # fmt: skip
 
 
@@ -312,12 +471,18 @@ def simulate_tof_walk(
     max_frames: int | None = None,
     overwrite: bool = False,
     config: ToFWalkConfig | None = None,
+    *,
+    profile: str | None = None,
 ) -> Path:
-    """Simulate a walk and write it in the format of appendix E.2 plus ``walk.json``."""
+    """Simulate a walk and write it in the format of appendix E.2 plus ``walk.json``.
+
+    ``config``/``profile`` as in :func:`simulate_tof_travel`; ``walk.json`` records both the
+    profile's name and the full config.
+    """
     from cinav.datasets.tof_walk import write_tof_walk
     from cinav.io import atomic_write_json
 
-    cfg = config or ToFWalkConfig()
+    cfg = _resolve(config, profile)
     t = simulate_tof_travel(room, path, seed, max_frames, cfg)
     folder = write_tof_walk(
         out_dir, amplitudes=t.amplitudes, distances=t.distances, x=t.x, y=t.y, z=t.z,
@@ -331,6 +496,7 @@ def simulate_tof_walk(
         "path": t.path,
         "seed": seed,
         "max_frames": max_frames,
+        "profile": t.profile,
         "frames": len(t),
         "length_m": float(np.linalg.norm(np.diff(d[:, :2], axis=0), axis=1).sum()),
         "final_odometry_error_mm": float(np.linalg.norm(t.odometry[-1, :2] - t.true_poses[-1, :2])),
