@@ -50,6 +50,19 @@ def test_egomotion_chapter_quick():
     times = {r["method"]: r for r in res.results["table_3_2"]}
     assert times["es (no kd-tree)"]["t100"] == 9564
     assert times["es (no kd-tree)"]["ms100"] > times["es (cinav's numba grid search)"]["ms100"]
-    assert set(res.figures) >= {"figure_3_8_es_median_mean.png", "figure_3_11_error_along_path.png"}
+    assert set(res.figures) >= {
+        "figure_3_2_intensity_distance.png",
+        "figure_3_3_3_4_cloud_filtering.png",
+        "figure_3_5_3_6_som_neural_gas.png",
+        "figure_3_8_es_median_mean.png",
+        "figure_3_11_error_along_path.png",
+        "es_error_vs_overlap.png",
+    }
+    # the failure mode of 3.3: one row per stride, larger strides take longer steps
+    overlap = res.results["overlap"]
+    assert [r["stride"] for r in overlap] == [1, 2, 3, 4, 5, 6]
+    steps = [r["step_mm"] for r in overlap]
+    assert steps == sorted(steps) and steps[0] > 50
+    assert all(0 <= r["overlap"] <= 100 and 0 <= r["below_50"] <= 100 for r in overlap)
     assert all(png.startswith(b"\x89PNG") for png in res.figures.values())
     assert "Table 3.1" in res.summary_md and "Table 3.2" in res.summary_md

@@ -13,6 +13,7 @@ from cinav.viz.egomotion import (
     cloud_figure,
     codebook_figure,
     error_figure,
+    overlap_figure,
     path_figure,
     sensor_images_figure,
 )
@@ -36,6 +37,7 @@ def test_every_figure_renders_and_leaves_the_backend_alone():
         codebook_figure(cloud, cloud[:400], (20, 20), cloud[:200]),
         path_figure([("p", {"true": path, "ES": path + 5})]),
         error_figure("e", {"ES": np.linspace(0, 1, 10)}),
+        overlap_figure({"every 1": (rng.uniform(0, 1, 20), rng.uniform(0, 200, 20), np.ones(20))}),
     ]
     for fig in figs:
         w, h = _decodes(fig)

@@ -161,6 +161,59 @@ def _sensor_figures(walk: Any, seed: int) -> dict[str, Any]:
     }
 
 
+OVERLAP_STRIDES = (1, 2, 3, 4, 5, 6)
+
+
+def _overlap_experiment(
+    walk: Any, seed: int, frames: int | None = None
+) -> tuple[list[dict[str, Any]], Any]:
+    """The failure mode of 3.3 as an experiment: the thesis's ES (median fitness, NG-100) on
+    every ``s``-th frame of the walk, ``s`` in :data:`OVERLAP_STRIDES`; per step, the share of
+    the next frame's points the previous one saw (:func:`~cinav.egomotion.overlap.frame_overlap`,
+    true motion) and the step's errors. Turn steps: a true turn of more than 5°. ``frames``:
+    use only the walk's first frames (the quick run: 45, the first corner included)."""
+    from cinav.egomotion.overlap import frame_overlap, step_errors, true_steps
+    from cinav.viz.egomotion import overlap_figure
+
+    rows: list[dict[str, Any]] = []
+    points = {}
+    for s in OVERLAP_STRIDES:
+        idx = np.arange(0, len(walk) if frames is None else min(frames, len(walk)), s)
+        if len(idx) < 3:
+            continue
+        clouds = [walk.clouds_robot[i] for i in idx]
+        true = walk.true_poses[idx]
+        est = evaluate_planar_walk(clouds, true, walk.odometry[idx], ("es",), seed=seed)["es"]
+        trans, head = step_errors(est["poses"], true)
+        steps = true_steps(true)
+        ov = np.array(
+            [frame_overlap(clouds[k], clouds[k + 1], steps[k]) for k in range(len(steps))]
+        )
+        turn = np.abs(steps[:, 2]) > 5.0
+
+        def med(a: np.ndarray) -> float | None:
+            return float(np.median(a)) if len(a) else None
+
+        rows.append(
+            {
+                "stride": s,
+                "steps": len(steps),
+                "step_mm": med(np.hypot(steps[:, 0], steps[:, 1])),
+                "max_turn": float(np.abs(steps[:, 2]).max()),
+                "overlap": med(100 * ov),
+                "overlap_turn": med(100 * ov[turn]),
+                "below_50": float(100 * np.mean(ov < 0.5)),
+                "trans_straight": med(trans[~turn]),
+                "trans_turn": med(trans[turn]),
+                "head_straight": med(np.abs(head[~turn])),
+                "head_turn": med(np.abs(head[turn])),
+                "mean_error": 1000 * est["mean_error_m"],
+            }
+        )
+        points[f"every {s}"] = (ov, trans, np.abs(head))
+    return rows, overlap_figure(points)
+
+
 def _errors_along(poses: np.ndarray, true: np.ndarray) -> np.ndarray:
     return np.linalg.norm(np.asarray(poses)[:, :2] - true[:, :2], axis=1) / 1000.0
 
@@ -308,6 +361,9 @@ def run_egomotion_chapter(
         ),
     }
     figs |= _sensor_figures(walk, seed)
+    overlap_rows, figs["es_error_vs_overlap.png"] = _overlap_experiment(
+        walk, seed, 45 if quick else None
+    )
     figures = {k: png_bytes(f) for k, f in figs.items()}
     real = _real_depth(seed, quick, data_dir)
 
@@ -318,6 +374,7 @@ def run_egomotion_chapter(
         "paths": {k: v["poses"].tolist() for k, v in main.items() if "poses" in v}
         | {"true": true.tolist(), "odometry": odo.tolist()},
         "other_walks": others,
+        "overlap": overlap_rows,
         "real_depth": real,
         "seconds": time.perf_counter() - t0,
     }
@@ -410,6 +467,33 @@ def run_egomotion_chapter(
             "",
         ]
     lines += [
+        "### The failure mode of 3.3: the ES's per-step error against the overlap",
+        "",
+        'The thesis: "If the overlapping areas of the consecutive frames cover less than 50% '
+        "of the points in the set, the algorithm will be unable to achieve an optimal "
+        "solution\" (3.3). The thesis's ES (median fitness, NG-100) on every s-th frame of "
+        "the walk above; overlap: the share of a frame's points that the previous frame saw "
+        "(under the true motion, within 50 mm); medians per step, turn steps: a true turn "
+        "over 5°. Not a thesis table (its data are not available).",
+        "",
+        table(
+            overlap_rows,
+            [
+                ("stride", "every s-th frame"),
+                ("steps", "steps"),
+                ("step_mm", "step (mm)"),
+                ("max_turn", "largest turn (°)"),
+                ("overlap", "overlap (%)"),
+                ("overlap_turn", "overlap at turns (%)"),
+                ("below_50", "steps < 50 % (%)"),
+                ("trans_straight", "trans. err. straight (mm)"),
+                ("trans_turn", "trans. err. turns (mm)"),
+                ("head_straight", "heading err. straight (°)"),
+                ("head_turn", "heading err. turns (°)"),
+                ("mean_error", "path mean error (mm)"),
+            ],
+        ),
+        "",
         "Figures 3.2–3.6 are drawn on one frame of the simulated walk (the frame whose "
         "reliability threshold removes most returns: a far wall read wrapped inside the 7.5 m "
         "ambiguity range, as beyond the door of the thesis's figure 3.2). Figure 3.1, the "

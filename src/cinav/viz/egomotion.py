@@ -11,6 +11,7 @@ __all__ = [
     "cloud_figure",
     "codebook_figure",
     "error_figure",
+    "overlap_figure",
     "path_figure",
     "plot_cloud",
     "plot_error_along_path",
@@ -158,5 +159,27 @@ def codebook_figure(
     ng = np.asarray(ng_codebook, dtype=float) / 1000.0
     axes[1].scatter(ng[:, 0], ng[:, 2], -ng[:, 1], color="tab:red", s=6, depthshade=False)
     axes[1].set_title(f"Fig. 3.6: Neural Gas, {len(ng)} codevectors", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def overlap_figure(points: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]]):
+    """Per-step translation and heading errors against the overlap of the two frames.
+
+    ``points``: label → ``(overlap, translation error mm, |heading error| degrees)``, one
+    entry per step. The thesis's 50 % overlap (3.3) is marked.
+    """
+    fig, axes = _fig(2, size=(4.8, 4.0))
+    for label, (ov, trans, head) in points.items():
+        axes[0].scatter(100 * np.asarray(ov), trans, s=6, label=label, alpha=0.7)
+        axes[1].scatter(100 * np.asarray(ov), head, s=6, label=label, alpha=0.7)
+    for ax, what in zip(axes, ("translation error (mm)", "|heading error| (°)"), strict=True):
+        ax.axvline(50, color="0.4", ls="--", lw=1)
+        ax.set_xlabel("overlap of consecutive frames (%)")
+        ax.set_ylabel(what)
+        ax.set_yscale("symlog", linthresh=10 if "mm" in what else 1)
+        ax.set_ylim(bottom=0)
+        ax.legend(fontsize=7, title="frames", title_fontsize=7)
+    axes[0].set_title("ES per-step error vs overlap (3.3: < 50 % fails)", fontsize=9)
     fig.tight_layout()
     return fig
