@@ -218,22 +218,22 @@ def test_thesis_capture_gives_table_3_1s_269_frames_and_caps_the_corners():
     n = [len(_profile_walk("125", "cw", s, "thesis")[0]) for s in range(3)]
     assert n == [269, 269, 269]
     w, _, _ = _profile_walk("125", "cw", 0, "dense")
-    assert np.degrees(np.abs(np.diff(w[:, 2]))).max() > 25  # today's walk turned past it
+    assert np.degrees(np.abs(np.diff(w[:, 2]))).max() > 25  # today's walks turn past it
 
 
 def test_thesis_odometry_statistics_fall_in_the_calibrated_band():
-    # Calibrated on seeds 0–99 (room 125 CW): mean error 2585 mm = table 3.1's (fitted),
-    # final 4651 mm (table 3.1: 5255, not fitted); seed-to-seed sd 1836 and 3635 mm. Here,
+    # Calibrated on seeds 0–99 (room 125 CW): mean error 2587 mm (table 3.1: 2585, fitted),
+    # final 4760 mm (table 3.1: 5255, not fitted); seed-to-seed sd 1893 and 3795 mm. Here,
     # on 40 seeds the calibration never saw, the 40-walk means must lie within 3 standard
-    # errors (3 sd / √40: ±871 and ±1724 mm) of table 3.1's mean and final errors.
+    # errors (3 sd / √40: ±898 and ±1800 mm) of table 3.1's mean and final errors.
     mean_e, final_e = [], []
     for seed in range(100, 140):
         _, t, o = _profile_walk("125", "cw", seed, "thesis")
         e = np.linalg.norm(o[:, :2] - t[:, :2], axis=1)
         mean_e.append(e.mean())
         final_e.append(e[-1])
-    assert abs(np.mean(mean_e) - 2585) < 3 * 1836 / np.sqrt(40)
-    assert abs(np.mean(final_e) - 5255) < 3 * 3635 / np.sqrt(40)
+    assert abs(np.mean(mean_e) - 2585) < 3 * 1893 / np.sqrt(40)
+    assert abs(np.mean(final_e) - 5255) < 3 * 3795 / np.sqrt(40)
     # and the dense profile's odometry is far better than the thesis's (the issue's 5×)
     dense = [
         np.linalg.norm(o[:, :2] - t[:, :2], axis=1).mean()

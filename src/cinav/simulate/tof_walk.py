@@ -10,7 +10,7 @@ Table 3.1 uses a 269-frame wall-following walk in the 88 m² room (125).
    furniture piles of :mod:`cinav.simulate.rooms`), CCW the CW loop reversed, densified,
    with a small random lateral wobble, and corners rounded by a moving average (0.6 m);
    heading = tangent. Frames: in the ``thesis`` profile, where the operator would have
-   pressed the key (:class:`CaptureModel`: after 0.1168 m of travel or 23.75° of turn,
+   pressed the key (:class:`CaptureModel`: after 0.1197 m of travel or 17° of turn,
    whichever first); in the ``dense`` profile, every ``frame_spacing_m`` (0.1163 m: the
    room-125 loop of ≈ 31.2 m gives 269 frames), whatever the turn.
 2. **Camera.** Robot pose → camera pose through :class:`cinav.tof.mount.Mount` (lying on
@@ -93,18 +93,20 @@ class ToFOdometryModel(Config):
     The defaults are the ``dense`` profile's (today's walks, an odometry ~5× better than the
     thesis's). The ``thesis`` profile (:data:`TOF_WALK_PROFILES`) keeps the straight-line
     terms and scales the two turn terms, ``turn_sd`` and ``slip_sd``, by one common factor
-    (4.86: ``turn_sd`` 0.194, ``slip_sd`` 0.146), because D.2.2 puts the errors at the turns:
+    (4.97: ``turn_sd`` 0.199, ``slip_sd`` 0.149), because D.2.2 puts the errors at the turns:
     "The greater errors relative to the nominal path of the robot are introduced at the
     turning points, while straight portions of the path are relatively well represented by
     the odometry readings." (3.3 agrees: "odometry obtains a better estimation on the pure
     lineal displacement sections of the path".) The factor is the one number fitted: the
     mean position error over the frames of room 125 CW under the thesis capture, averaged
     over seeds 0–99, equals table 3.1's odometry mean error, 2585 mm (its accumulated error,
-    695602 mm, is that mean times 269 frames); the final error is not fitted and comes out at
-    4651 mm (table 3.1: 5255). Only that row was looked at, and the same model serves every
-    room and path. Table 3.1's errors are against the measured nominal path; these are
-    against the simulator's true path. Procedure and figures: benchmarks/NOTES.md, "ToF walk
-    profiles".
+    695602 mm, is that mean times 269 frames). With the factor rounded to the values above:
+    mean error 2587 mm (seed-to-seed sd 1893), final error 4760 mm (sd 3795; not fitted,
+    table 3.1: 5255). Only that row was looked at, and the same model serves every room and
+    path; one walk's odometry can be several times better or worse than that mean (seed 0:
+    7604 mm). Table 3.1's errors are against the measured nominal path; these are against
+    the simulator's true path. Procedure and figures: benchmarks/NOTES.md, "ToF walk
+    profiles"; ``python benchmarks/tof_sim.py --no-timing`` repeats them.
 
     Attributes
     ----------
@@ -139,18 +141,22 @@ class CaptureModel(Config):
     camera and ask the robot for odometry data of the position". The thesis gives no rate; it
     gives what the frames had to keep and how many there were:
 
-    - ``max_turn_deg`` = 23.75° = half the SR-3000's 47.5° horizontal field of view (3.1:
-      "its field of view of 47.5 x 39.6 degrees"), the largest turn between frames that keeps
-      half of the view in common, because (3.3) "If the overlapping areas of the consecutive
-      frames cover less than 50% of the points in the set, the algorithm will be unable to
-      achieve an optimal solution". Decision: the bound is for a pure rotation about the
-      camera; the camera's offset from the rotation axis and the travel during the turn are
-      not charged to it (the thesis gives no finer rule), so this is the largest turn an
-      operator keeping the ES's 50 % would press at.
-    - ``max_travel_m`` = 0.1168 m: the travel that gives "the sample path of 269 frames"
+    - ``max_turn_deg`` = 17°: the largest whole-degree turn between frames that keeps at
+      least half of each frame's points in the previous frame's field of view, because
+      (3.3) "If the overlapping areas of the consecutive frames cover less than 50% of the
+      points in the set, the algorithm will be unable to achieve an optimal solution", and
+      because the operator captured with "the field of view of the used camera [...]
+      relatively narrow" (3.3; 47.5 x 39.6°, 3.1) in mind. Decision: the thesis gives no
+      turn; half the horizontal field of view (23.75°) would keep 50 % for a rotation about
+      the camera, but the camera sits right of the rotation axis ("mounted in a position to
+      the right of the physical rotating axis of the robot", 3.3) and the walls are ~0.7 m
+      away at the corners, so 23.75° left 17 frame pairs of room 125 CW (seed 0) under
+      50 % (least 33 %); 18° left 4, 17° none on seeds 0–2 (least 51 %). Measured on the
+      simulated frames (ray cast, every 7th pixel), never on the ES.
+    - ``max_travel_m`` = 0.1197 m: the travel that gives "the sample path of 269 frames"
       (table 3.2) of the "wall-following tour around one big sized (88 m^2) empty room" (3.3)
       on :func:`nominal_path` ``("125", "cw")``, with the turn rule above adding the corner
-      frames (mean of seeds 0–9: 269.0 frames; see benchmarks/NOTES.md, "ToF walk
+      frames (mean of seeds 0–9: 268.9 frames; see benchmarks/NOTES.md, "ToF walk
       profiles").
 
     Attributes
@@ -161,8 +167,8 @@ class CaptureModel(Config):
         Heading change since the last frame that triggers the next one (degrees).
     """
 
-    max_travel_m: float = 0.1168
-    max_turn_deg: float = 23.75
+    max_travel_m: float = 0.1197
+    max_turn_deg: float = 17.0
 
     def __post_init__(self) -> None:
         for name, high in (("max_travel_m", 10.0), ("max_turn_deg", 180.0)):
@@ -223,7 +229,7 @@ class ToFWalkConfig(Config):
 TOF_WALK_PROFILES: dict[str, ToFWalkConfig] = {
     "thesis": ToFWalkConfig(
         capture=CaptureModel(),
-        odometry=ToFOdometryModel(turn_sd=0.194, slip_sd=0.146),
+        odometry=ToFOdometryModel(turn_sd=0.199, slip_sd=0.149),
     ),
     "dense": ToFWalkConfig(),
 }
