@@ -75,7 +75,14 @@ def speed(quick: bool, seed: int) -> dict:
 def walks(quick: bool, seed: int) -> dict:
     if quick:
         todo = [("125", "cw")]
-        rows_ = ("es", "besl", "p2pl+odometry", "es-p2pl+odometry", "p2pl+odometry+walls")
+        rows_ = (
+            "es",
+            "es-dense",
+            "besl",
+            "p2pl+odometry",
+            "es-p2pl+odometry",
+            "p2pl+odometry+walls",
+        )
         max_frames = 120
     else:
         todo = WALKS

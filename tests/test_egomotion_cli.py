@@ -146,3 +146,14 @@ def test_walls_option_runs_and_is_recorded(walk, tmp_path):
         assert summary["errors"]["final_error_m"] < 0.05
     rc = main([*args[:-1], "--smooth", "--out", str(out)])
     assert rc == 1
+
+
+def test_run_with_a_som_codebook(walk):
+    root, _ = walk
+    out = root / "som.tum"
+    args = ["egomotion", "run", str(root / "walk"), "--method", "es", "--codebook-kind", "som"]
+    rc = main([*args, "--max-frames", "3", "--out", str(out), "--json", str(root / "som.json")])
+    assert rc == 0 and len(read_tum_trajectory(out)) == 3
+    summary = json.loads((root / "som.json").read_text())
+    assert summary["config"]["codebook_kind"] == "som"
+    assert main([*args[:-1], "kmeans", "--out", str(out)]) == 1

@@ -54,6 +54,13 @@ def run(
     codebook: Annotated[
         int | None, typer.Option("--codebook", help="Neural Gas codevectors. [default: 100]")
     ] = None,
+    codebook_kind: Annotated[
+        str | None,
+        typer.Option(
+            "--codebook-kind",
+            help="ng (Neural Gas, the thesis's) or som (a Self-Organising Map). [default: ng]",
+        ),
+    ] = None,
     stride: Annotated[
         int | None, typer.Option("--stride", help="Keep every N-th frame. [default: 1]")
     ] = None,
@@ -121,6 +128,7 @@ def run(
     explicit = {
         "method": method,
         "codebook": codebook,
+        "codebook_kind": codebook_kind,
         "prior": prior,
         "seed": seed,
         "manhattan": walls,

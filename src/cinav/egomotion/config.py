@@ -19,10 +19,12 @@ from cinav.errors import ConfigError
 
 __all__ = [
     "CINAV_METHODS",
+    "CODEBOOK_KINDS",
     "DOFS",
     "HANDHELD_DEFAULTS",
     "METHODS",
     "PRIORS",
+    "REFINED_METHODS",
     "THESIS_METHODS",
     "EgomotionConfig",
     "default_config",
@@ -30,8 +32,14 @@ __all__ = [
 
 THESIS_METHODS = ("es", "es-mean", "besl", "zinsser", "jost", "chow")
 """The thesis's registrations of consecutive Neural Gas codebooks (table 3.1)."""
-CINAV_METHODS = ("p2pl", "es-p2pl")
-"""cinav's keyframe point-to-plane refinement, alone or started from the ES (not the thesis's)."""
+CINAV_METHODS = ("p2pl", "es-p2pl", "es-dense")
+"""cinav's methods (not the thesis's): the keyframe point-to-plane refinement, alone or started
+from the ES, and ``es-dense``, the thesis's ES whose fitness is scored against the next frame's
+dense filtered cloud instead of its codebook."""
+REFINED_METHODS = ("p2pl", "es-p2pl")
+"""cinav's methods that end in the keyframe point-to-plane refinement."""
+CODEBOOK_KINDS = ("ng", "som")
+"""The per-frame codebook: Neural Gas (appendix B.2, the thesis's pipeline) or a SOM (B.1)."""
 METHODS = THESIS_METHODS + CINAV_METHODS
 PRIORS = ("auto", "none", "constant-velocity", "odometry")
 DOFS = ("auto", "planar", "6dof")
@@ -48,23 +56,35 @@ class EgomotionConfig(Config):
     Attributes
     ----------
     method : str
-        Registration, one of :data:`METHODS` (section 3.2.3 and table 3.1; ``p2pl`` and
-        ``es-p2pl`` are cinav's).
+        Registration, one of :data:`METHODS` (section 3.2.3 and table 3.1; ``p2pl``,
+        ``es-p2pl`` and ``es-dense`` are cinav's).
     codebook : int
-        Neural Gas codevectors per frame (100–400 in the thesis, appendix B.2).
+        Codevectors per frame (100–400 in the thesis, appendix B.2).
+    codebook_kind : str
+        ``"ng"``: Neural Gas (appendix B.2, the thesis's pipeline); ``"som"``: a
+        Self-Organising Map (appendix B.1) on the most nearly square grid of ``codebook``
+        nodes (a prime ``codebook`` gives a 1 × k chain).
     ng_mode : str
         ``"batch"`` (fast) or ``"online"`` (appendix B.2's rule) Neural Gas.
     ng_epochs : int
         Neural Gas epochs of a cold start.
     ng_warm_start : bool
-        Start each frame's Neural Gas from the previous frame's codebook, annealing λ from 1 %
-        of the codebook size (at least 1) to 0.01 over 3 epochs.
+        Start each frame's Neural Gas from the previous frame's codebook, annealing λ from
+        half the codebook size to 0.01 over 3 epochs (cinav's speed-up, off by default:
+        Algorithm 3.1 step 3 fits each frame's network to its own cloud). Before issue 14 λ
+        started at 1 % of the codebook: the codebook kept the previous frame's codevectors
+        along featureless walls and the ES read the null motion (``benchmarks/NOTES.md``,
+        "ES causes").
     es_backend : str
         The ES's nearest-neighbour search: ``"auto"``, ``"numba"``, ``"numpy"`` (kd-tree) or
         ``"bruteforce"`` (table 3.2's "without kd-tree").
     es_max_generations : int
         Generation limit of the ES (the stopping rule of eqs. 3.5–3.6 rarely ends a run with
         the thesis's fixed mutation σ).
+    es_sigma_mm : float
+        The ES's fixed mutation σ of Δx and Δy (the thesis prints no value).
+    es_sigma_deg : float
+        … and of Δθ.
     dof : str
         ``"planar"`` (Δx, Δy, Δθ), ``"6dof"``, or ``"auto"`` (planar for robot-frame data).
     prior : str
@@ -123,11 +143,14 @@ class EgomotionConfig(Config):
 
     method: str = "es"
     codebook: int = 100
+    codebook_kind: str = "ng"
     ng_mode: str = "batch"
     ng_epochs: int = 10
-    ng_warm_start: bool = True
+    ng_warm_start: bool = False
     es_backend: str = "auto"
     es_max_generations: int = 100
+    es_sigma_mm: float = 10.0
+    es_sigma_deg: float = 0.5
     dof: str = "auto"
     prior: str = "auto"
     min_points: int = 50
@@ -161,6 +184,11 @@ class EgomotionConfig(Config):
         check_int("codebook", self.codebook, low=0)
         if self.codebook < 2:
             raise ConfigError(f"codebook must be ≥ 2 codevectors, got {self.codebook}")
+        if self.codebook_kind not in CODEBOOK_KINDS:
+            raise ConfigError(
+                f"codebook_kind must be one of {', '.join(CODEBOOK_KINDS)}, "
+                f"got {self.codebook_kind!r}"
+            )
         if self.prior not in PRIORS:
             raise ConfigError(f"prior must be one of {', '.join(PRIORS)}, got {self.prior!r}")
         if self.dof not in DOFS:
@@ -207,6 +235,8 @@ class EgomotionConfig(Config):
             "keyframe_deg",
             "manhattan_sigma_deg",
             "icp_tolerance_mm",
+            "es_sigma_mm",
+            "es_sigma_deg",
         ):
             check_positive(name, getattr(self, name), allow_zero=False)
         if self.min_distance_mm > self.max_distance_mm:

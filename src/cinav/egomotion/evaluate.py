@@ -26,6 +26,7 @@ METHOD_ROWS: dict[str, dict] = {
     "chow": {"method": "chow"},
     "p2pl": {"method": "p2pl", "prior": "constant-velocity"},
     "p2pl+odometry": {"method": "p2pl", "prior": "odometry"},
+    "es-dense": {"method": "es-dense"},
     "es-p2pl": {"method": "es-p2pl", "prior": "none"},
     "es-p2pl+odometry": {"method": "es-p2pl", "prior": "odometry"},
     "p2pl+odometry+walls": {
@@ -37,7 +38,9 @@ METHOD_ROWS: dict[str, dict] = {
 }
 """Row name → :class:`EgomotionConfig` fields. The first six are the thesis's table 3.1
 (its ES with median and mean fitness and its four peers, all on Neural Gas codebooks); the
-others are cinav's (not in the thesis); ``p2pl+odometry+walls`` adds the walls' heading
+others are cinav's (not in the thesis): ``es-dense`` is the thesis's ES with its fitness
+scored against the next frame's dense filtered cloud instead of its codebook;
+``p2pl+odometry+walls`` adds the walls' heading
 (:mod:`cinav.egomotion.manhattan`), smoothed backwards over the whole walk (offline, as
 table 3.1 is computed; the causal filter alone: ``manhattan_smooth=False``)."""
 

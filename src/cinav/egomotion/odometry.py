@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cinav.egomotion.config import CINAV_METHODS, THESIS_METHODS, EgomotionConfig
+from cinav.egomotion.config import REFINED_METHODS, THESIS_METHODS, EgomotionConfig
 from cinav.errors import ConfigError, InputError
 from cinav.geometry import (
     matrix_to_planar,
@@ -46,6 +46,7 @@ if TYPE_CHECKING:
 
 __all__ = ["Egomotion", "StepResult", "register_step"]
 
+_DENSE_VOXEL_MM = 20.0  # es-dense's target cells
 _MANHATTAN_K = 50  # neighbours of a normal for the wall heading (σ 0.4° vs 0.6° with 20)
 
 
@@ -100,11 +101,17 @@ def register_step(
     initial: np.ndarray | None = None,
     es_backend: str = "auto",
     es_max_generations: int = 300,
+    es_sigma: tuple[float, float] | None = None,
+    target_cloud: np.ndarray | None = None,
 ) -> np.ndarray:
     """The 4×4 transform (point units) taking ``source`` points onto ``target`` points.
 
     ``method`` is one of :data:`~cinav.egomotion.config.THESIS_METHODS`; ``initial`` (4×4)
     seeds the ES population (the null motion when None) and the ICPs' first guess.
+    ``es_sigma`` is the ES's mutation σ (translation in point units, rotation in degrees;
+    default :data:`~cinav.egomotion.evolution_strategy.DEFAULT_SIGMA`) and ``target_cloud``
+    a denser cloud the ES's fitness is scored against instead of ``target`` (cinav's
+    ``es-dense``).
 
     Notes
     -----
@@ -115,6 +122,7 @@ def register_step(
     if method in ("es", "es-mean"):
         from cinav.egomotion.evolution_strategy import es_register
 
+        st, sr = (None, None) if es_sigma is None else (es_sigma[0], np.radians(es_sigma[1]))
         es = functools.partial(
             es_register,
             rng=rng,
@@ -124,13 +132,18 @@ def register_step(
         )
         if planar:
             h0 = (init[0, 3], init[1, 3], float(np.arctan2(init[1, 0], init[0, 0])))
-            return planar_to_matrix4(es(source, target, initial=h0).transform[:3])
+            sig3 = None if st is None else (st, st, sr)
+            tc = None if target_cloud is None else target_cloud[:, : source.shape[1]]
+            found = es(source, target, initial=h0, sigma=sig3, target_cloud=tc)
+            return planar_to_matrix4(found.transform[:3])
         from scipy.spatial.transform import Rotation
 
         from cinav.egomotion.evolution_strategy import transform_matrix
 
         h6 = np.concatenate([init[:3, 3], Rotation.from_matrix(init[:3, :3]).as_euler("xyz")])
-        return transform_matrix(es(source, target, initial=h6, dof=6).transform)
+        sig6 = None if st is None else (st, st, st, sr, sr, sr)
+        found = es(source, target, initial=h6, dof=6, sigma=sig6, target_cloud=target_cloud)
+        return transform_matrix(found.transform)
     from cinav.egomotion import genetic, icp
 
     d = source.shape[1]
@@ -201,6 +214,26 @@ def with_headings(
     return out, new_steps
 
 
+def _grid_shape(k: int) -> tuple[int, int]:
+    """The most nearly square (rows, cols) with rows · cols = k (rows ≤ cols)."""
+    rows = max(r for r in range(1, int(np.sqrt(k)) + 1) if k % r == 0)
+    return rows, k // rows
+
+
+def _som_codebook(points: np.ndarray, k: int, seed: int) -> np.ndarray:
+    """A SOM codebook of ``k`` nodes (appendix B.1) of ``points``.
+
+    The SOM is trained online, one sample at a time; like the batch Neural Gas it sees a
+    random subsample of at most 20 samples per node.
+    """
+    from cinav.egomotion.som import SOM
+
+    rng = np.random.default_rng(seed)
+    if len(points) > 20 * k:
+        points = points[rng.choice(len(points), 20 * k, replace=False)]
+    return SOM(_grid_shape(k), random_state=rng).fit(points).codebook_
+
+
 class Egomotion:
     """Frame-by-frame egomotion (Algorithm 3.1 and cinav's methods), state on the instance.
 
@@ -251,15 +284,15 @@ class Egomotion:
             planar = cfg.dof == "planar"
         prior = cfg.prior
         if prior == "auto":
-            if cfg.method in THESIS_METHODS:
+            if cfg.method in THESIS_METHODS or cfg.method == "es-dense":
                 prior = "none"
             else:
                 prior = "odometry" if has_odometry else "constant-velocity"
         if prior == "odometry" and not has_odometry:
             raise ConfigError("prior='odometry' needs odometry poses; these data have none")
         self.config, self.planar, self.prior, self.mount = cfg, bool(planar), prior, mount
-        self._refine = cfg.method in CINAV_METHODS
-        self._codebooks = cfg.method in THESIS_METHODS or cfg.method == "es-p2pl"
+        self._refine = cfg.method in REFINED_METHODS
+        self._codebooks = cfg.method in THESIS_METHODS or cfg.method in ("es-p2pl", "es-dense")
         self._p2pl = PointToPlaneConfig(
             max_distance=cfg.max_distance_mm,
             min_distance=cfg.min_distance_mm,
@@ -311,7 +344,7 @@ class Egomotion:
         if i == 0:
             return self._first_frame(cloud, ok, code)
         M_prior = self._prior_step(odometry_step, i)
-        M, bad = self._thesis_step(ok, code, M_prior)
+        M, bad = self._thesis_step(ok, code, M_prior, cloud)
         flagged, obs, new_key = False, float("nan"), False
         if self._refine and ok:
             M, bad, flagged, obs, new_key = self._refinement(cloud, M, bad, M_prior)
@@ -356,10 +389,15 @@ class Egomotion:
         return StepResult(0, np.eye(4), np.eye(4), not ok, 1.0, len(cloud), new_key)
 
     def _codebook(self, cloud: np.ndarray, ok: bool, i: int) -> np.ndarray | None:
-        """The frame's Neural Gas codebook (appendix B.2), for the methods that register them.
+        """The frame's codebook, for the methods that register them: Neural Gas (appendix
+        B.2) or, with ``codebook_kind="som"``, a SOM (B.1).
 
-        A warm start begins from the previous frame's codebook and anneals λ from 1 % of the
-        codebook size; the planar methods quantise the floor-plane projection (x, y).
+        A warm start begins from the previous frame's codebook and anneals λ over 3 epochs
+        from half the codebook size, the cold start's first λ (appendix B.2's schedule), so
+        the codevectors re-rank over the whole cloud: a λ starting at 1 % of the codebook
+        only refined the previous codevectors in place, and along featureless walls the two
+        codebooks then coincided and the ES read the null motion. The planar methods quantise
+        the floor-plane projection (x, y).
         """
         from cinav.egomotion.neural_gas import NeuralGas
 
@@ -367,12 +405,14 @@ class Egomotion:
         if not (ok and len(cloud) >= cfg.codebook and self._codebooks):
             return None
         pts = cloud[:, :2] if self.planar else cloud
+        if cfg.codebook_kind == "som":
+            return _som_codebook(pts, cfg.codebook, cfg.seed + i)
         if cfg.ng_warm_start and self._previous_code is not None:
             ng = NeuralGas(
                 cfg.codebook,
                 mode=cfg.ng_mode,
                 n_epochs=3,
-                lam=(max(1.0, cfg.codebook / 100.0), 0.01),
+                lam=(cfg.codebook / 2.0, 0.01),
                 init=self._previous_code,
                 random_state=cfg.seed + i,
             )
@@ -395,26 +435,39 @@ class Egomotion:
         return project_planar(M) if self.planar else M
 
     def _thesis_step(
-        self, ok: bool, code: np.ndarray | None, M_prior: np.ndarray
+        self, ok: bool, code: np.ndarray | None, M_prior: np.ndarray, cloud: np.ndarray
     ) -> tuple[np.ndarray, bool]:
         """Register the previous codebook onto the current one: ``T_t``, and ``M = T_t⁻¹``.
 
-        Returns the step and whether the frame is degenerate (no codebook to register).
+        ``es-dense`` scores the ES's fitness against the current frame's dense ``cloud``
+        instead of its codebook. Returns the step and whether the frame is degenerate (no
+        codebook to register).
         """
         cfg = self.config
         if ok and code is not None and self._previous_code is not None:
             T = register_step(
                 self._previous_code,
                 code,
-                "es" if cfg.method == "es-p2pl" else cfg.method,
+                "es" if cfg.method in ("es-p2pl", "es-dense") else cfg.method,
                 self._rng,
                 planar=self.planar,
                 initial=np.linalg.inv(M_prior),
                 es_backend=cfg.es_backend,
                 es_max_generations=cfg.es_max_generations,
+                es_sigma=(cfg.es_sigma_mm, cfg.es_sigma_deg),
+                target_cloud=self._dense_target(cloud) if cfg.method == "es-dense" else None,
             )
             return np.linalg.inv(T), not ok
         return M_prior, (not ok) or self._codebooks
+
+    def _dense_target(self, cloud: np.ndarray) -> np.ndarray:
+        """``es-dense``'s target: the cloud (its floor projection when planar) averaged in
+        :data:`_DENSE_VOXEL_MM` cells. Projected on the floor a wall is a line thousands of
+        points thick; the cells keep its shape to a few mm, below the SR-3000's σ of 20–60 mm
+        (table C.1), and keep the ES's nearest-neighbour grid small."""
+        from cinav.egomotion.point_to_plane import voxel_downsample
+
+        return voxel_downsample(cloud[:, :2] if self.planar else cloud, _DENSE_VOXEL_MM)
 
     def _refinement(
         self, cloud: np.ndarray, M: np.ndarray, bad: bool, M_prior: np.ndarray

@@ -16,6 +16,10 @@ cinav's methods (not in the thesis; the thesis-faithful ES keeps its own row eve
   motion prior;
 * ``"es-p2pl"``: the thesis's ES on the codebooks, started from the prior, gives the starting
   guess of the same refinement (the ES as a global, derivative-free search).
+* ``"es-dense"``: the thesis's ES (null-motion start, median fitness, same σ and generation
+  cap) with one change: each hypothesis's fitness is the median distance from the moved
+  previous codebook to the current frame's *dense* filtered cloud, not to its codebook, so the
+  target's quantisation (the codevector spacing) no longer floors the matching distances.
 * ``manhattan=True`` (either of cinav's methods, planar motion): each frame's heading is
   fused with the walls' orientation modulo 90° (:mod:`cinav.egomotion.manhattan`), an
   absolute heading that does not drift in a rectangular room.

@@ -1,0 +1,101 @@
+"""Issue 14: the thesis's ES on a known turn, the SOM codebook and cinav's ``es-dense``."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from cinav import ConfigError
+from cinav.egomotion.config import CINAV_METHODS, THESIS_METHODS, EgomotionConfig
+from cinav.egomotion.evaluate import METHOD_ROWS
+from cinav.egomotion.neural_gas import NeuralGas
+from cinav.egomotion.odometry import Egomotion, _grid_shape
+from cinav.egomotion.pipeline import run_egomotion
+from cinav.simulate.tof_walk import simulate_tof_travel
+
+TURN_DEG, STEP_MM = 20.0, 100.0
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return simulate_tof_travel("125", "cw", 0, max_frames=21)
+
+
+@pytest.fixture(scope="module")
+def pair(walk):
+    """Frame 20 of the walk (two walls and the far corner in view) and the same room seen
+    after a 100 mm step forward and a 20° turn to the left, with 5 mm of fresh noise."""
+    a = walk.clouds_robot[20]
+    th = np.radians(TURN_DEG)
+    # the robot moves (100 mm, 0) and turns by θ: a point p of frame t−1 is R(−θ)(p − t)
+    c, s = np.cos(-th), np.sin(-th)
+    rel = a[:, :2] - [STEP_MM, 0.0]
+    b = a.copy()
+    b[:, 0], b[:, 1] = c * rel[:, 0] - s * rel[:, 1], s * rel[:, 0] + c * rel[:, 1]
+    b[:, :2] += np.random.default_rng(7).normal(0.0, 5.0, (len(b), 2))
+    return a, b
+
+
+def _step_error(ego: Egomotion) -> tuple[float, float, float]:
+    """Errors of the last step: forward (mm), lateral (mm) and heading (deg)."""
+    M = ego.steps_mm[-1]
+    h_err = abs(np.degrees(np.arctan2(M[1, 0], M[0, 0])) - TURN_DEG)
+    return abs(M[0, 3] - STEP_MM), abs(M[1, 3]), h_err
+
+
+@pytest.mark.parametrize("warm", [False, True])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_es_recovers_a_20_degree_turn_and_100_mm_step(pair, warm, seed):
+    """The thesis gives no per-step tolerance (table 3.1 has path errors only). Ours: the
+    heading within 1° (four such frames make a corner, and the issue asks for ≤ 10° after
+    one) and the forward step within the codebook's resolution (the median distance between
+    neighbouring codevectors: two independent quantisations of one wall differ by up to that
+    much). The lateral step, along the far wall, is the aperture problem the thesis names
+    (3.3): with 100 codevectors it errs by 30–110 mm here, so it is only checked for a gross
+    failure (less than 1.5 steps)."""
+    a, b = pair
+    ego = Egomotion(EgomotionConfig(method="es", ng_warm_start=warm, seed=seed))
+    ego.register_frame(a)
+    ego.register_frame(b)
+    code = NeuralGas(100, n_epochs=10, random_state=seed).fit(a[:, :2]).codebook_
+    spacing = float(np.median(cKDTree(code).query(code, k=2)[0][:, 1]))
+    fwd, lat, head = _step_error(ego)
+    assert head < 1.0
+    assert fwd < spacing, (fwd, spacing)
+    assert lat < 1.5 * STEP_MM
+
+
+def test_es_dense_is_cinavs_and_runs(pair):
+    assert "es-dense" in CINAV_METHODS and "es-dense" not in THESIS_METHODS
+    assert METHOD_ROWS["es-dense"] == {"method": "es-dense"}
+    a, b = pair
+    ego = Egomotion(EgomotionConfig(method="es-dense"))
+    assert ego.prior == "none"  # the thesis's null-motion start: only the fitness differs
+    ego.register_frame(a)
+    ego.register_frame(b)
+    fwd, lat, head = _step_error(ego)
+    # measured: the heading 1–4° short of the 20° turn (the dense target flattens the
+    # fitness in Δθ under the thesis's 0.5° mutation); a gross failure would read ~0°
+    assert head < 6.0 and fwd < 20.0 and lat < 2 * STEP_MM
+
+
+def test_som_codebook_runs_end_to_end(walk):
+    clouds = walk.clouds_robot[:8]
+    res = run_egomotion(clouds, EgomotionConfig(method="es", codebook_kind="som"), planar=True)
+    assert res.config.codebook_kind == "som" and np.all(np.isfinite(res.poses))
+    assert not res.degenerate[1:].any()
+    step = np.median(np.linalg.norm(np.diff(res.poses[:, :2], axis=0), axis=1))
+    true = np.median(np.linalg.norm(np.diff(walk.true_poses[:8, :2], axis=0), axis=1))
+    assert abs(step - true) < 0.5 * true  # the SOM's codebook sees the walk's motion
+
+
+def test_som_grid_shape_and_config_checks():
+    assert _grid_shape(100) == (10, 10) and _grid_shape(400) == (20, 20)
+    assert _grid_shape(7) == (1, 7) and _grid_shape(50) == (5, 10)
+    with pytest.raises(ConfigError, match="codebook_kind"):
+        EgomotionConfig(codebook_kind="kmeans")
+    with pytest.raises(ConfigError, match="es_sigma_deg"):
+        EgomotionConfig(es_sigma_deg=0.0)
+    cfg = EgomotionConfig(codebook_kind="som", method="es-dense")
+    assert EgomotionConfig.from_dict(cfg.to_dict()) == cfg
