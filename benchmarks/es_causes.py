@@ -51,7 +51,8 @@ CACHE = Path(tempfile.gettempdir()) / "cinav_es_causes"
 
 
 def _walk(key: str, n: int, seed: int, config: ToFWalkConfig) -> tuple[list, np.ndarray]:
-    """Robot-frame clouds and true poses of the first ``n`` frames (cached as npz)."""
+    """Robot-frame clouds and true poses of the first ``n`` frames, or of the whole walk
+    when it has fewer (cached as npz)."""
     f = CACHE / f"{key}_{seed}_{n}.npz"
     if not f.exists():
         t = simulate_tof_travel("125", "cw", seed, max_frames=n, config=config)
@@ -60,7 +61,8 @@ def _walk(key: str, n: int, seed: int, config: ToFWalkConfig) -> tuple[list, np.
         np.savez(tmp, true=t.true_poses, **{f"c{i}": c for i, c in enumerate(t.clouds_robot)})
         tmp.rename(f)
     d = np.load(f)
-    return [d[f"c{i}"] for i in range(n)], d["true"]
+    true = d["true"]
+    return [d[f"c{i}"] for i in range(len(true))], true
 
 
 def _steps(poses: np.ndarray, stride: int) -> np.ndarray:
@@ -106,10 +108,10 @@ def _run(clouds: list, true_mm_deg: np.ndarray, fields: dict, stride: int, seed:
 
 
 def run(quick: bool, seed: int) -> dict:
-    n = 40 if quick else 269
-    base_cfg = ToFWalkConfig()
+    base = _walk("base", 40 if quick else 269, seed, ToFWalkConfig())
+    n = len(base[1])
     walks = {
-        "base": _walk("base", n, seed, base_cfg),
+        "base": base,
         "x2": _walk("x2", 2 * n - 1, seed, ToFWalkConfig(frame_spacing_m=SPACING_M / 2)),
         "mount0": _walk("mount0", n, seed, ToFWalkConfig(mount=Mount(forward_m=0.0, right_m=0.0))),
     }
@@ -143,10 +145,10 @@ def run(quick: bool, seed: int) -> dict:
         if label.startswith("blind"):
             keep = (pts[:-1] >= BLIND_POINTS) & (pts[1:] >= BLIND_POINTS)
         results[label] = _errors(r["est"], r["true"], keep) | {"seconds": r["seconds"]}
-    base = results[rows[0][0]]
+    ref = results[rows[0][0]]
 
     def share(row: dict, kind: str, key: str) -> str:
-        b = base[kind][key]
+        b = ref[kind][key]
         return f"{1 - row[kind][key] / b:+.0%}" if b > 0 else "-"
 
     table = []
