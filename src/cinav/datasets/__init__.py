@@ -127,8 +127,11 @@ def detect_format(path: str | os.PathLike[str]) -> str | None:
     """
     p = Path(path)
     for name, entry in FORMATS.items():
-        if entry.detect(p):
-            return name
+        try:
+            if entry.detect(p):
+                return name
+        except OSError:  # a name too long, a link loop: no format's folder
+            continue
     return None
 
 
@@ -168,8 +171,12 @@ def open(path: str | os.PathLike[str], *, format: str | None = None):
         if format not in FORMATS:
             raise DatasetError(f"unknown dataset format {format!r}; {_known_formats()}")
         return FORMATS[format].load(p)
-    if not p.exists():
-        raise DatasetError(f"{p}: no such file or folder; {_known_formats()}")
+    try:
+        p.stat()
+    except FileNotFoundError:
+        raise DatasetError(f"{p}: no such file or folder; {_known_formats()}") from None
+    except OSError as exc:
+        raise DatasetError(f"{p}: not a usable path ({exc.strerror or exc})") from None
     name = detect_format(p)
     if name is None:
         what = "folder" if p.is_dir() else "file"

@@ -32,7 +32,13 @@ from pathlib import Path
 import numpy as np
 
 from cinav.errors import DatasetError, InputError
-from cinav.io.files import MAX_IMAGE_PIXELS, open_image, read_text
+from cinav.io.files import (
+    MAX_IMAGE_PIXELS,
+    check_folder,
+    check_regular_file,
+    open_image,
+    read_text,
+)
 
 __all__ = [
     "IMAGE_EXTENSIONS",
@@ -382,10 +388,7 @@ def read_image_sequence(
     DatasetError
         If ``folder`` is missing or holds no image (JPEG/PNG/BMP) file.
     """
-    folder = Path(folder)
-    if not folder.is_dir():
-        what = "is not a folder" if folder.exists() else "no such folder"
-        raise DatasetError(f"{folder}: {what}")
+    folder = check_folder(folder, what="a folder of images")
     paths = _image_files(folder)
     if not paths:
         raise DatasetError(
@@ -510,9 +513,26 @@ def _is_image_name(name: str) -> bool:
 
 
 def _image_files(folder: Path) -> list[Path]:
-    with os.scandir(folder) as it:
-        names = [e.name for e in it if _is_image_name(e.name) and e.is_file()]
+    """The image files of ``folder`` (subfolders named like images are skipped).
+
+    Any other entry named like an image that is not a regular file (a link loop, a dangling
+    link, a FIFO) is an error naming it, not a frame silently dropped.
+    """
+    try:
+        with os.scandir(folder) as it:
+            names = [e.name for e in it if _is_image_name(e.name) and not _is_folder(e)]
+    except OSError as exc:
+        raise DatasetError(f"{folder}: cannot list the folder ({exc.strerror or exc})") from None
+    for n in names:
+        check_regular_file(folder / n, what="an image file (JPEG, PNG or BMP)")
     return [folder / n for n in sorted(names, key=natural_key)]
+
+
+def _is_folder(entry: os.DirEntry) -> bool:
+    try:
+        return entry.is_dir()
+    except OSError:  # a link loop: not a folder (check_regular_file names it)
+        return False
 
 
 def _has_image(folder: str | os.PathLike[str]) -> bool:

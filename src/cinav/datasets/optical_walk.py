@@ -44,7 +44,14 @@ from PIL import Image
 
 from cinav.errors import DatasetError, InputError
 from cinav.io.atomic_folder import atomic_folder, write_file_synced
-from cinav.io.files import MAX_TEXT_BYTES, open_image, read_bytes, read_text
+from cinav.io.files import (
+    MAX_TEXT_BYTES,
+    check_folder,
+    check_regular_file,
+    open_image,
+    read_bytes,
+    read_text,
+)
 
 __all__ = [
     "FRAME_SHAPE",
@@ -275,12 +282,12 @@ class OpticalWalk:
 
     def _start_in_plan(self, name: str) -> list[float] | None:
         meta_path = self.folder / "walk.json"
-        if not meta_path.is_file():
+        if not os.path.lexists(meta_path):
             return None
         import json
 
         try:
-            meta = json.loads(meta_path.read_text(encoding="utf-8"))
+            meta = json.loads(read_text(meta_path, what="a walk's walk.json", max_bytes=1 << 20))
             for t in meta.get("travels", []):
                 if t.get("folder") == name and "start_pose_in_plan" in t:
                     return [float(v) for v in t["start_pose_in_plan"]]
@@ -428,16 +435,13 @@ def read_travel(folder: str | os.PathLike[str]) -> OpticalTravel:
     syntax accepted (``N`` or ``#N``, ``%`` and ``//`` comments, blank lines) and the
     coordinate frame are described in the module docstring.
     """
-    folder = Path(folder)
-    if not folder.is_dir():
-        what = "is not a folder" if folder.exists() else "no such folder"
-        raise DatasetError(f"{folder}: {what}; an optical travel is a folder (appendix D.2)")
+    folder = check_folder(folder, what="an optical travel folder (appendix D.2)")
     odometry_path = folder / ODOMETRY_FILE
-    if not odometry_path.is_file():
-        raise DatasetError(
-            f"{odometry_path}: missing; an optical travel (appendix D.2) is a folder with "
-            f"{ODOMETRY_FILE} and imagen_####.bmp files"
-        )
+    check_regular_file(
+        odometry_path,
+        what=f"an optical travel (appendix D.2): a folder with {ODOMETRY_FILE} and "
+        "imagen_####.bmp files",
+    )
     numbers, odometry = _read_pose_file(odometry_path)
     images = _list_images(folder)
     span = f"{ODOMETRY_FILE} lists images {numbers[0]}–{numbers[-1]}"
@@ -455,7 +459,8 @@ def read_travel(folder: str | os.PathLike[str]) -> OpticalTravel:
         )
     true_poses = None
     true_path = folder / TRUE_POSES_FILE
-    if true_path.exists():
+    if os.path.lexists(true_path):  # optional, but a link, folder or FIFO there is an error
+        check_regular_file(true_path, what=f"the exact poses {_POSE_FIELDS} (optional)")
         true_numbers, true_poses = _read_pose_file(true_path)
         if len(true_numbers) != len(numbers):
             raise DatasetError(
@@ -493,11 +498,11 @@ def read_walk(folder: str | os.PathLike[str]) -> OpticalWalk:
     Every travel is checked up front as :func:`read_travel` does; frames stay on disk.
     Entries whose names are not exactly two digits are ignored.
     """
-    folder = Path(folder)
-    if not folder.is_dir():
-        what = "is not a folder" if folder.exists() else "no such folder"
-        raise DatasetError(f"{folder}: {what}; an optical walk is a folder of travels 01, 02, …")
-    entries = sorted(os.listdir(folder))
+    folder = check_folder(folder, what="an optical walk: a folder of travels 01, 02, …")
+    try:
+        entries = sorted(os.listdir(folder))
+    except OSError as exc:
+        raise DatasetError(f"{folder}: cannot list the folder ({exc.strerror or exc})") from None
     travel_dirs = [folder / e for e in entries if _TRAVEL_RE.fullmatch(e) and (folder / e).is_dir()]
     if not travel_dirs:
         shown = [e for e in entries if not e.startswith(".")]
@@ -635,16 +640,21 @@ def _shorten(text: str, limit: int = 80) -> str:
 
 def _list_images(folder: Path) -> dict[int, Path]:
     images: dict[int, Path] = {}
-    with os.scandir(folder) as it:
-        for entry in it:
-            match = _IMAGE_RE.fullmatch(entry.name)
-            if match is None or not entry.is_file():
-                continue
-            number = int(match.group(1))
-            if number in images:
-                first, second = sorted([images[number].name, entry.name])
-                raise DatasetError(f"{folder}: two files for image {number}: {first} and {second}")
-            images[number] = Path(entry.path)
+    try:
+        entries = list(os.scandir(folder))
+    except OSError as exc:
+        raise DatasetError(f"{folder}: cannot list the folder ({exc.strerror or exc})") from None
+    for entry in entries:
+        match = _IMAGE_RE.fullmatch(entry.name)
+        if match is None:
+            continue
+        # a link loop, a dangling link, a FIFO or a folder named like a frame
+        check_regular_file(entry.path, what="an 8-bit BMP frame of the travel")
+        number = int(match.group(1))
+        if number in images:
+            first, second = sorted([images[number].name, entry.name])
+            raise DatasetError(f"{folder}: two files for image {number}: {first} and {second}")
+        images[number] = Path(entry.path)
     return images
 
 

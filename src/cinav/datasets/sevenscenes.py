@@ -30,7 +30,7 @@ from typing import NamedTuple
 import numpy as np
 
 from cinav.errors import DatasetError, InputError
-from cinav.io.files import open_image, read_text
+from cinav.io.files import check_folder, open_image, read_text
 
 __all__ = [
     "DEFAULT_INTRINSICS",
@@ -143,9 +143,7 @@ def read_sevenscenes(folder: str | os.PathLike[str]) -> SevenScenesSequence:
         If the folder has no depth frames, a depth frame lacks its pose file, or a pose or
         intrinsics file is malformed; the message names the file.
     """
-    root = Path(folder)
-    if not root.is_dir():
-        raise DatasetError(f"{root}: no such folder (expected a 7-Scenes sequence)")
+    root = check_folder(folder, what="a 7-Scenes sequence folder")
     depth_dir = root / "depth" if (root / "depth").is_dir() else root
     pose_dir = root / "pose" if (root / "pose").is_dir() else depth_dir
     frames = sorted(
@@ -160,7 +158,7 @@ def read_sevenscenes(folder: str | os.PathLike[str]) -> SevenScenesSequence:
     intr_path = root / "camera-intrinsics.txt"
     # only a truly absent file means "use the defaults": a dangling link, a folder or a FIFO
     # under that name is an error, not a silent fallback
-    present = intr_path.exists() or intr_path.is_symlink()
+    present = os.path.lexists(intr_path)
     intrinsics = _read_intrinsics(intr_path) if present else DEFAULT_INTRINSICS
     return SevenScenesSequence(
         root, [p for _, p in frames], [f for f, _ in frames], np.stack(poses), intrinsics
@@ -278,7 +276,7 @@ def resample_to_sr3000(
 
 
 def _read_matrix(path: Path, shape: tuple[int, int], what: str) -> np.ndarray:
-    if not path.exists() and not path.is_symlink():
+    if not os.path.lexists(path):
         raise DatasetError(f"{path}: no such file ({what})")
     text = read_text(path, what=f"a {what}", max_bytes=1 << 16)
     try:

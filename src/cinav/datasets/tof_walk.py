@@ -40,7 +40,7 @@ import numpy as np
 from cinav.datasets.optical_walk import ODOMETRY_FILE, TRUE_POSES_FILE
 from cinav.errors import DatasetError, InputError
 from cinav.io.atomic_folder import atomic_folder, write_file_synced
-from cinav.io.files import check_regular_file
+from cinav.io.files import check_folder, check_regular_file
 from cinav.io.text import read_numeric_rows
 
 __all__ = [
@@ -145,9 +145,7 @@ class TofWalk:
         """Load ``secuencia.mat`` (scipy.io.loadmat); raises DatasetError if absent or bad."""
         import scipy.io
 
-        path = self.folder / MAT_FILE
-        if not path.is_file():
-            raise DatasetError(f"{path}: no such file (secuencia.mat of appendix E.2)")
+        path = check_regular_file(self.folder / MAT_FILE, what="secuencia.mat of appendix E.2")
         try:
             return scipy.io.loadmat(path)
         except Exception as exc:  # scipy raises ValueError, OSError, MatReadError, …
@@ -269,13 +267,12 @@ def read_tof_walk(folder: str | os.PathLike[str]) -> TofWalk:
         ``144·176·2·n`` bytes (n = lines of ``posiciones.txt``), or a pose file is malformed;
         the message names the file.
     """
-    root = Path(folder)
-    if not root.is_dir():
-        raise DatasetError(f"{root}: no such folder (expected a ToF walk, appendix E.2)")
+    root = check_folder(folder, what="a ToF walk folder (appendix E.2)")
     odo = _read_pose_file(root / ODOMETRY_FILE)
     n = len(odo)
     truth = None
-    if (root / TRUE_POSES_FILE).exists():
+    if os.path.lexists(root / TRUE_POSES_FILE):  # optional; a link, folder or FIFO is an error
+        check_regular_file(root / TRUE_POSES_FILE, what="the exact poses of the walk (optional)")
         truth = _read_pose_file(root / TRUE_POSES_FILE)
         if len(truth) != n:
             raise DatasetError(
@@ -308,7 +305,9 @@ def looks_like_tof_walk(path: str | os.PathLike[str]) -> bool:
     """True if ``path`` is a folder with ``distancias.dat`` and ``posiciones.txt``; never raises."""
     try:
         p = Path(path)
-        return (p / DISTANCE_FILE).is_file() and (p / ODOMETRY_FILE).is_file()
+        # lexists: a distancias.dat that is a FIFO, a folder or a dangling link still marks a
+        # ToF walk, so that its reader names that file (not another format's reader its own)
+        return os.path.lexists(p / DISTANCE_FILE) and (p / ODOMETRY_FILE).is_file()
     except OSError:
         return False
 

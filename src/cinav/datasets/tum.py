@@ -26,7 +26,7 @@ import numpy as np
 
 from cinav.datasets.sevenscenes import read_depth_png
 from cinav.errors import ConfigError, DatasetError, InputError
-from cinav.io.files import check_regular_file, read_text
+from cinav.io.files import check_folder, check_regular_file, read_text
 from cinav.io.trajectory import TumTrajectory, read_tum_trajectory
 
 __all__ = [
@@ -138,11 +138,9 @@ def read_tum_rgbd(folder: str | os.PathLike[str], *, max_difference: float = 0.0
         If ``depth.txt`` is missing or malformed (file and line named), a listed depth file is
         missing, or ``groundtruth.txt`` is malformed.
     """
-    root = Path(folder)
-    if not root.is_dir():
-        raise DatasetError(f"{root}: no such folder (expected a TUM RGB-D sequence)")
+    root = check_folder(folder, what="a TUM RGB-D sequence folder")
     listing = root / "depth.txt"
-    if not listing.exists() and not listing.is_symlink():
+    if not os.path.lexists(listing):
         raise DatasetError(f"{listing}: no such file (TUM RGB-D depth list)")
     associate([], [], max_difference)  # checks max_difference before any work
     text = read_text(listing, what="a TUM RGB-D depth list ('timestamp filename' per line)")
@@ -166,13 +164,13 @@ def read_tum_rgbd(folder: str | os.PathLike[str], *, max_difference: float = 0.0
                 f"from 0 to {_MAX_TIMESTAMP:g}"
             )
         p = root / fields[1]
-        if not p.exists() and not p.is_symlink():
+        if not os.path.lexists(p):
             raise DatasetError(f"{listing}, line {lineno}: depth file {p} does not exist")
         check_regular_file(p, what=f"the depth image listed on line {lineno} of {listing}")
         stamps.append(t)
         paths.append(p)
     gt_path = root / "groundtruth.txt"
-    has_gt = gt_path.exists() or gt_path.is_symlink()  # a dangling link is an error, not "none"
+    has_gt = os.path.lexists(gt_path)  # a dangling link is an error, not "none"
     gt: TumTrajectory | None = read_tum_trajectory(gt_path) if has_gt else None
     poses = np.full((len(stamps), 7), np.nan)
     if gt is not None and len(gt):

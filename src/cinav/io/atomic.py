@@ -17,7 +17,21 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["atomic_write_bytes", "atomic_write_json", "atomic_write_text", "to_jsonable"]
+from cinav.errors import DatasetError
+
+__all__ = [
+    "WriteError",
+    "atomic_write_bytes",
+    "atomic_write_json",
+    "atomic_write_text",
+    "to_jsonable",
+]
+
+
+class WriteError(DatasetError, OSError):
+    """An output file could not be written (its folder is missing or read-only, it is a
+    folder, the disk is full): a :class:`~cinav.errors.CinavError` naming the file, and an
+    :class:`OSError` for callers that catch those."""
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
@@ -51,19 +65,24 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
     target = Path(path)
     if not isinstance(data, (bytes, bytearray, memoryview)):
         raise TypeError(f"atomic_write_bytes: data must be bytes, got {type(data).__name__}")
-    fd, tmp_name = _open_temporary(target)
+    try:
+        fd, tmp_name = _open_temporary(target)
+    except OSError as exc:  # a missing or read-only folder, a name too long
+        raise WriteError(f"{target}: cannot write ({exc.strerror or exc})") from None
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp_name, target)
-    except BaseException:
+    except BaseException as exc:
         # Also on KeyboardInterrupt: never leave the temporary file behind.
         try:
             os.unlink(tmp_name)
         except FileNotFoundError:
             pass
+        if isinstance(exc, OSError):  # the target is a folder, the disk is full
+            raise WriteError(f"{target}: cannot write ({exc.strerror or exc})") from None
         raise
     _fsync_dir(target.parent)
     return target

@@ -104,6 +104,15 @@ def write_file_synced(path: Path, data: bytes) -> None:
 
 
 def _check_target(target: Path, overwrite: bool, replaceable: Callable[[Path], bool] | None):
+    try:
+        _check_existing_target(target, overwrite, replaceable)
+    except OSError as exc:  # a name too long, a symlink loop, no permission
+        raise DatasetError(f"{target}: not a usable folder ({exc.strerror or exc})") from None
+
+
+def _check_existing_target(
+    target: Path, overwrite: bool, replaceable: Callable[[Path], bool] | None
+) -> None:
     if not (target.exists() or target.is_symlink()):
         return
     if not overwrite:

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import os
 import stat
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -26,8 +26,11 @@ from cinav.errors import ConfigError, DatasetError
 __all__ = [
     "MAX_IMAGE_PIXELS",
     "MAX_TEXT_BYTES",
+    "check_folder",
     "check_output",
+    "check_outputs",
     "check_regular_file",
+    "input_files",
     "open_image",
     "read_bytes",
     "read_text",
@@ -74,6 +77,29 @@ def check_regular_file(path: str | os.PathLike[str], *, what: str) -> Path:
     if why is not None:
         raise DatasetError(f"{p}: {why}; expected {what}")
     return p
+
+
+def check_folder(path: str | os.PathLike[str], *, what: str) -> Path:
+    """Return ``path`` as a Path if it is a folder (a link to one counts), else raise.
+
+    Raises
+    ------
+    DatasetError
+        Naming the folder, ``what`` was expected, and why it is not one (missing, a file, a
+        dangling link, a symlink loop, a name too long, no permission).
+    """
+    p = Path(path)
+    try:
+        st = p.stat()
+    except FileNotFoundError:
+        why = "a dangling link" if os.path.islink(p) else "no such folder"
+    except OSError as exc:
+        why = f"not a usable path ({exc.strerror or exc})"
+    else:
+        if stat.S_ISDIR(st.st_mode):
+            return p
+        why = "not a folder"
+    raise DatasetError(f"{p}: {why}; expected {what}")
 
 
 def read_bytes(path: str | os.PathLike[str], *, what: str, max_bytes: int) -> bytes:
@@ -197,6 +223,70 @@ def check_output(
                 f"{option} {p}: is one of the inputs ({item}); choose another output path"
             )
     return p
+
+
+#: The most files :func:`input_files` lists under one input folder; a folder beyond it is
+#: not a dataset of cinav's (the thesis's walks hold about 2,000 frames per travel).
+MAX_INPUT_FILES = 1_000_000
+
+
+def input_files(*paths: str | os.PathLike[str] | None) -> set[Path]:
+    """The files a command reads: each path itself, and every file under a folder path.
+
+    What :func:`check_outputs` compares outputs with, so that an output never replaces one of
+    the files of an input dataset. Unreadable entries are skipped (the reader reports them).
+    """
+    out: set[Path] = set()
+    for path in paths:
+        if path is None:
+            continue
+        p = Path(path)
+        out.add(_resolved(p))
+        try:
+            if not p.is_dir():
+                continue
+        except OSError:
+            continue
+        for root, _dirs, files in os.walk(p, onerror=lambda exc: None):
+            for name in files:
+                out.add(_resolved(Path(root) / name))
+                if len(out) > MAX_INPUT_FILES:
+                    raise DatasetError(
+                        f"{p}: more than {MAX_INPUT_FILES} files; expected a dataset folder"
+                    )
+    return out
+
+
+def check_outputs(
+    outputs: Mapping[str, str | os.PathLike[str] | None],
+    *,
+    inputs: Iterable[str | os.PathLike[str]] = (),
+    folders: Iterable[str] = (),
+) -> dict[str, Path]:
+    """:func:`check_output` for each named output (None: not asked for), and none twice.
+
+    ``outputs`` maps an option (``"--json"``) to its path; the options in ``folders`` are
+    folder outputs. Returns the checked paths of the outputs given.
+
+    Raises
+    ------
+    ConfigError
+        Naming the option: see :func:`check_output`, or the same path given for two outputs.
+    """
+    inputs = list(inputs)
+    folder_options = set(folders)
+    seen: dict[Path, str] = {}
+    checked: dict[str, Path] = {}
+    for option, path in outputs.items():
+        if path is None:
+            continue
+        p = check_output(path, option=option, inputs=inputs, folder=option in folder_options)
+        r = _resolved(p)
+        if r in seen:
+            raise ConfigError(f"{option} {p}: also given as {seen[r]}; choose another path")
+        seen[r] = option
+        checked[option] = p
+    return checked
 
 
 def _resolved(p: Path) -> Path:

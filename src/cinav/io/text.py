@@ -39,8 +39,12 @@ def read_numeric_rows(
         (``expected`` describes the row), non-numeric or non-finite values.
     """
     p = Path(path)
-    if not p.exists() and not p.is_symlink():
-        raise DatasetError(f"{p}: no such file ({expected})")
+    try:
+        os.lstat(p)
+    except FileNotFoundError:
+        raise DatasetError(f"{p}: no such file ({expected})") from None
+    except OSError:
+        pass  # a name too long, a loop: read_text names the reason
     text = read_text(p, what=f"a text table ({expected})")
     rows: list[list[float]] = []
     lines: list[int] = []
