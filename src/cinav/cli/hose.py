@@ -63,7 +63,7 @@ def simulate(
 
     from cinav.config import load_config, save_config
     from cinav.errors import ConfigError
-    from cinav.hose.episode import EpisodeConfig, run_episodes
+    from cinav.hose.episode import EpisodeConfig, check_episode_budget, run_episodes
     from cinav.io import atomic_write_bytes, atomic_write_json, to_jsonable
     from cinav.viz.hose import episode_gif
 
@@ -72,9 +72,13 @@ def simulate(
     if config_file is not None:
         config = load_config(config_file, EpisodeConfig, **overrides)
     else:
-        config = EpisodeConfig.from_dict(overrides)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {out}: exists and is not a folder")
+        config = EpisodeConfig.from_dict(overrides, name="options")
+    if isinstance(episodes, bool) or episodes < 1:
+        raise ConfigError(f"--episodes: expected an integer >= 1, got {episodes}")
+    if seed < 0:
+        raise ConfigError(f"--seed: expected an integer >= 0, got {seed}")
+    check_episode_budget(episodes, config.time_limit_s)
+    _check_out(out, config_file, video)
 
     with Progress(
         TextColumn("episodes"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[last]}")
@@ -108,6 +112,25 @@ def simulate(
     if video:
         path = atomic_write_bytes(out / "episode_000.gif", episode_gif(recorded[0]))
         typer.echo(f"wrote {path}")
+
+
+OUTPUT_FILES = ("config.yaml", "episodes.json", "summary.json")
+
+
+def _check_out(out: Path, config_file: Path | None, video: bool) -> None:
+    """The output folder and the files written in it, checked before any episode runs.
+
+    The folder may exist (it is created if missing, its parent must be writable); none of
+    the files written there may be a folder or the ``--config`` input.
+    """
+    from cinav.io.files import check_output
+
+    check_output(out, option="--out", folder=True)
+    inputs = [config_file] if config_file is not None else []
+    names = OUTPUT_FILES + (("episode_000.gif",) if video else ())
+    if out.is_dir():  # a new folder holds no input and no folder of those names
+        for name in names:
+            check_output(out / name, option="--out", inputs=inputs)
 
 
 def register(app: typer.Typer) -> None:

@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from cinav._checks import check_int
+from cinav.errors import ConfigError
 from cinav.hose.camera import OverheadCamera
 from cinav.hose.loop import BACKENDS, STAGES, EpisodeConfig, HoseLoop, StepResult
 from cinav.hose.metrics import EpisodeMetrics
@@ -49,8 +50,11 @@ from cinav.hose.radio import SPEED_COMMANDS
 
 __all__ = [
     "BACKENDS",
+    "MAX_EPISODES",
+    "MAX_SIMULATED_S",
     "EpisodeConfig",
     "EpisodeResult",
+    "check_episode_budget",
     "run_episode",
     "run_episodes",
 ]
@@ -325,6 +329,34 @@ def _nanmean(values: Sequence[float | None]) -> float:
     return float(arr.mean()) if arr.size else math.nan
 
 
+#: The most episodes of one run.
+MAX_EPISODES = 10_000
+
+#: The most simulated time one run may ask for (episodes × ``time_limit_s``): 100,000 s,
+#: e.g. 555 episodes of the thesis's 180 s; about a day of simulated time, hours of wall time.
+MAX_SIMULATED_S = 100_000.0
+
+
+def check_episode_budget(n: int, time_limit_s: float) -> None:
+    """Refuse a run of ``n`` episodes that could exceed :data:`MAX_EPISODES` episodes or
+    :data:`MAX_SIMULATED_S` simulated seconds (each episode may run to its time limit).
+
+    Raises
+    ------
+    ConfigError
+        Naming the episode count and the time limit.
+    """
+    n = check_int("n (episodes)", n, low=1)
+    if n > MAX_EPISODES:
+        raise ConfigError(f"episodes: expected at most {MAX_EPISODES}, got {n}")
+    if n * float(time_limit_s) > MAX_SIMULATED_S:
+        raise ConfigError(
+            f"episodes × time_limit_s = {n} × {time_limit_s:g} s exceeds the "
+            f"{MAX_SIMULATED_S:g} simulated seconds one run may take; run fewer or shorter "
+            "episodes"
+        )
+
+
 def run_episodes(
     config: EpisodeConfig | None = None,
     n: int = 20,
@@ -365,6 +397,7 @@ def run_episodes(
     check_int("n (episodes)", n, low=1)
     check_int("seed", seed)
     cfg = EpisodeConfig() if config is None else config
+    check_episode_budget(n, cfg.time_limit_s)
     rec_cfg = replace(cfg, record_frames=True)
     results = []
     for k in range(int(n)):

@@ -53,7 +53,7 @@ from cinav.hose.perception import Perception, PerceptionParams, perceive
 from cinav.hose.physics import HoseSimulator, PhysicsParams
 from cinav.hose.radio import Channel, Transmitter
 from cinav.hose.state import HoseState
-from cinav.hose.task import StartLimits, goal_reached, random_start
+from cinav.hose.task import MAX_TIME_LIMIT_S, StartLimits, goal_reached, random_start
 
 __all__ = ["BACKENDS", "STAGES", "EpisodeConfig", "HoseLoop", "StepResult"]
 
@@ -64,6 +64,10 @@ _MUJOCO_HINT = (
     "install the optional MuJoCo backend: pip install 'cinav[mujoco]' (MuJoCo >= 4.0; its "
     "renderer needs Debian's libosmesa6 or libegl1)"
 )
+
+
+#: The most copies of every radio command (Algorithm C.1 sends 3).
+MAX_RADIO_COPIES = 100
 
 
 @dataclass(frozen=True)
@@ -82,7 +86,8 @@ class EpisodeConfig(Config):
     goal_x : float
         The goal line (m, 4.2.1): the leader's x reaching it ends the episode.
     time_limit_s : float
-        An episode fails when the goal is not reached within this time (s).
+        An episode fails when the goal is not reached within this time (s); at most
+        :data:`MAX_TIME_LIMIT_S` (an hour).
     loss : float
         Probability that the radio channel loses a packet (:class:`cinav.hose.radio.Channel`).
     corruption : float
@@ -153,7 +158,7 @@ class EpisodeConfig(Config):
             if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
                 raise ConfigError(f"{name}: expected a whole number >= 1, got {ratio:.6g}")
         check_real("goal_x", self.goal_x, low=-math.inf)
-        if check_real("time_limit_s", self.time_limit_s) <= 0:
+        if check_real("time_limit_s", self.time_limit_s, high=MAX_TIME_LIMIT_S) <= 0:
             raise ConfigError(f"time_limit_s: expected a number > 0, got {self.time_limit_s!r}")
         check_real("loss", self.loss, high=1.0)
         check_real("corruption", self.corruption, high=1.0)
@@ -184,7 +189,10 @@ class EpisodeConfig(Config):
             raise ConfigError(f"hand_{exc}") from None
         object.__setattr__(self, "hand_waypoints", _tuples(self.hand_waypoints))
         object.__setattr__(self, "start_limits", _start_limit_pairs(self.start_limits))
-        check_int("radio_copies", self.radio_copies, low=1)
+        if check_int("radio_copies", self.radio_copies, low=1) > MAX_RADIO_COPIES:
+            raise ConfigError(
+                f"radio_copies: expected at most {MAX_RADIO_COPIES}, got {self.radio_copies!r}"
+            )
 
     @property
     def steps_per_tick(self) -> int:

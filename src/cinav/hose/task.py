@@ -48,7 +48,19 @@ from cinav.errors import ConfigError
 from cinav.hose.metrics import floor_curvature, hose_self_crossings
 from cinav.hose.state import HoseGeometry, HoseState
 
-__all__ = ["StartLimits", "TaskParams", "goal_reached", "random_start", "settle"]
+__all__ = [
+    "MAX_TIME_LIMIT_S",
+    "StartLimits",
+    "TaskParams",
+    "goal_reached",
+    "random_start",
+    "settle",
+]
+
+
+#: The longest episode (simulated seconds) a task may ask for: an hour, twenty times the
+#: thesis's 180 s. An episode that cannot reach its goal runs to this limit.
+MAX_TIME_LIMIT_S = 3600.0
 
 
 @dataclass(frozen=True)
@@ -75,8 +87,11 @@ class TaskParams(Config):
             # cast: typeshed's numbers.Real has no float operations (a no-op at run time)
             if not np.isfinite(cast(float, value)):
                 raise ConfigError(f"{name}: expected a finite number, got {value!r}")
-        if self.time_limit_s <= 0:
-            raise ConfigError(f"time_limit_s: expected a number > 0, got {self.time_limit_s!r}")
+        if not 0 < self.time_limit_s <= MAX_TIME_LIMIT_S:
+            raise ConfigError(
+                f"time_limit_s: expected a number > 0 and at most {MAX_TIME_LIMIT_S:g} s, "
+                f"got {self.time_limit_s!r}"
+            )
 
 
 @dataclass(frozen=True)
