@@ -433,3 +433,39 @@ def test_sweep_through_a_dask_scheduler_and_two_workers(tmp_path, capsys):
         for log in logs:
             log.close()
     assert all(p.poll() is not None for p in procs)
+
+
+# --- bounds and addresses checked before anything runs (issue 15) -----------------------------
+
+
+@pytest.mark.parametrize(
+    "address",
+    ["tcp://127.0.0.1:8786", "127.0.0.1:8786", "tls://sched.example.org:443", "tcp://[::1]:8786",
+     "inproc://10.0.0.1/1234/1", "ws://host-1:9000/"],
+)  # fmt: skip
+def test_scheduler_addresses_dask_reads_are_accepted(address):
+    from cinav.sweep.runner import check_scheduler_address
+
+    assert check_scheduler_address(address) == address
+
+
+@pytest.mark.parametrize(
+    "address", ["not-an-address", "tcp://host", "tcp://host:0", "tcp://host:70000", "", "tcp://:1"]
+)
+def test_bad_scheduler_addresses_are_a_config_error(address):
+    from cinav.sweep.runner import check_scheduler_address
+
+    with pytest.raises(ConfigError, match="--scheduler"):
+        check_scheduler_address(address)
+
+
+def test_grid_is_bounded_before_its_cells_are_built():
+    from cinav.sweep.spec import MAX_CELLS
+
+    side = int(MAX_CELLS**0.5)
+    ok = {"experiment": "eiha-count", "grid": {"alpha": list(range(side)), "seed": [0]}}
+    assert len(parse_spec(ok).grid["alpha"]) == side
+    big = {"experiment": "eiha-count", "grid": {"alpha": list(range(side + 1)),
+           "seed": list(range(side))}}  # fmt: skip
+    with pytest.raises(ConfigError, match=f"at most {MAX_CELLS}"):
+        parse_spec(big)

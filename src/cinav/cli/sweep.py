@@ -83,7 +83,13 @@ def sweep(
             bar.update(task, completed=done, last=last)
 
         res = run_sweep(
-            loaded, out, scheduler=scheduler, n_workers=workers, progress=progress, wait_s=wait
+            loaded,
+            out,
+            scheduler=scheduler,
+            n_workers=workers,
+            progress=progress,
+            wait_s=wait,
+            inputs=[p for p in (spec, config) if p is not None],
         )
     typer.echo(
         f"{res.cells} cells of {loaded.experiment}: {res.executed} run now "

@@ -39,6 +39,7 @@ from cinav.errors import ConfigError
 
 __all__ = [
     "EXPERIMENTS",
+    "MAX_INT",
     "Experiment",
     "Param",
     "coerce_value",
@@ -68,6 +69,10 @@ class Param:
         The allowed values.
     minimum : float, optional
         The smallest allowed value (numbers only).
+    maximum : float, optional
+        The largest allowed value (numbers only). Sizes (samples, features, frames, …) are
+        bounded so that a cell's memory and time are bounded by its spec; every integer
+        parameter is bounded by :data:`MAX_INT` at least.
     help : str
     """
 
@@ -78,6 +83,7 @@ class Param:
     choices: tuple[ParamValue, ...] | None = None
     minimum: float | None = None
     help: str = ""
+    maximum: float | None = None
 
 
 @dataclass(frozen=True)
@@ -99,6 +105,10 @@ class Experiment:
             if p.name == name:
                 return p
         raise KeyError(name)
+
+
+#: The largest integer parameter (a seed, a count): what a results table's int64 column holds.
+MAX_INT = 2**63 - 1
 
 
 def coerce_value(param: Param, value: object) -> ParamValue:
@@ -145,6 +155,11 @@ def coerce_value(param: Param, value: object) -> ParamValue:
         raise ConfigError(f"expected one of {allowed}, got {value!r}")
     if param.minimum is not None and out < param.minimum:  # type: ignore[operator]
         raise ConfigError(f"expected a value ≥ {param.minimum:g}, got {value!r}")
+    maximum = param.maximum
+    if kind == "int":
+        maximum = MAX_INT if maximum is None else min(maximum, MAX_INT)
+    if maximum is not None and out > maximum:  # type: ignore[operator]
+        raise ConfigError(f"expected a value ≤ {maximum:g}, got {value!r}")
     return out
 
 
@@ -407,9 +422,11 @@ def egomotion_walk(
 
 _MIXTURE = (
     Param("data_seed", "int", 0, minimum=0, help="seed of the linear mixture"),
-    Param("n_features", "int", 230, minimum=1, help="dimension (230 PCA coefficients)"),
-    Param("n_true", "int", 8, minimum=1, help="true endmembers of the mixture"),
-    Param("noise", "float", 0.1, minimum=0.0, help="σ of the additive noise"),
+    Param(
+        "n_features", "int", 230, minimum=1, maximum=10_000, help="dimension (230 PCA coefficients)"
+    ),
+    Param("n_true", "int", 8, minimum=1, maximum=1000, help="true endmembers of the mixture"),
+    Param("noise", "float", 0.1, minimum=0.0, maximum=1e6, help="σ of the additive noise"),
 )
 
 EXPERIMENTS: dict[str, Experiment] = {
@@ -417,9 +434,9 @@ EXPERIMENTS: dict[str, Experiment] = {
         "eiha-count",
         eiha_count,
         (
-            Param("alpha", "float", 3.0, minimum=0.0, help="EIHA noise gain α"),
+            Param("alpha", "float", 3.0, minimum=0.0, maximum=1e6, help="EIHA noise gain α"),
             Param("seed", "int", 0, minimum=0, help="EIHA's first endmember"),
-            Param("n_samples", "int", 1000, quick=400, minimum=2),
+            Param("n_samples", "int", 1000, quick=400, minimum=2, maximum=100_000),
             *_MIXTURE,
             Param("literal", "bool", False, help="literal reading of algorithm A.1"),
         ),
@@ -429,8 +446,15 @@ EXPERIMENTS: dict[str, Experiment] = {
         "laam-endmembers",
         laam_count,
         (
-            Param("n_endmembers", "int", 10, minimum=1, help="LAAM endmembers (table 2.6)"),
-            Param("n_samples", "int", 1000, quick=300, minimum=2),
+            Param(
+                "n_endmembers",
+                "int",
+                10,
+                minimum=1,
+                maximum=1000,
+                help="LAAM endmembers (table 2.6)",
+            ),
+            Param("n_samples", "int", 1000, quick=300, minimum=2, maximum=100_000),
             *_MIXTURE,
         ),
         help="LAAM endmembers (A.3) of a linear mixture and the residual of unmixing",
@@ -442,14 +466,26 @@ EXPERIMENTS: dict[str, Experiment] = {
             Param("walk", "int", 1, choices=(1, 2, 3, 4, 5), help="optical walk (D.3)"),
             Param("test_travels", "int", 5, quick=1, choices=(1, 2, 3, 4, 5)),
             Param("features", "str", "convex", choices=("convex", "pca", "laam")),
-            Param("alpha", "float", 3.0, minimum=0.0, help="EIHA α (convex features)"),
-            Param("n_endmembers", "int", 10, minimum=1, help="LAAM endmembers (laam)"),
-            Param("n_components", "int", 50, minimum=1, help="PCA coefficients (pca)"),
-            Param("k", "int", 1, minimum=1, help="k of the k-NN"),
-            Param("n_landmarks", "int", 12, minimum=1),
+            Param("alpha", "float", 3.0, minimum=0.0, maximum=1e6, help="EIHA α (convex features)"),
+            Param(
+                "n_endmembers", "int", 10, minimum=1, maximum=1000, help="LAAM endmembers (laam)"
+            ),
+            Param(
+                "n_components", "int", 50, minimum=1, maximum=1000, help="PCA coefficients (pca)"
+            ),
+            Param("k", "int", 1, minimum=1, maximum=1000, help="k of the k-NN"),
+            Param("n_landmarks", "int", 12, minimum=1, maximum=1000),
             Param("seed", "int", 0, minimum=0, help="seed of the simulated walk"),
             Param("eiha_seed", "int", 0, minimum=0, help="EIHA's first endmember"),
-            Param("max_frames", "int", 0, quick=80, minimum=0, help="0: whole travels"),
+            Param(
+                "max_frames",
+                "int",
+                0,
+                quick=80,
+                minimum=0,
+                maximum=100_000,
+                help="0: whole travels",
+            ),
         ),
         help="landmark recognition rate of section 2.4 on a simulated optical walk",
     ),
@@ -466,9 +502,17 @@ EXPERIMENTS: dict[str, Experiment] = {
                 choices=tuple(METHOD_ROWS),
             ),
             Param("fitness", "str", "median", choices=("median", "mean")),
-            Param("codebook", "int", 100, minimum=3, help="Neural Gas codevectors"),
+            Param("codebook", "int", 100, minimum=3, maximum=10_000, help="Neural Gas codevectors"),
             Param("seed", "int", 0, minimum=0, help="seed of the walk and the method"),
-            Param("max_frames", "int", 0, quick=12, minimum=0, help="0: the whole walk"),
+            Param(
+                "max_frames",
+                "int",
+                0,
+                quick=12,
+                minimum=0,
+                maximum=100_000,
+                help="0: the whole walk",
+            ),
         ),
         help="table 3.1 path errors of one method on a simulated ToF walk",
     ),

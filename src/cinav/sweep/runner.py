@@ -12,9 +12,10 @@ from __future__ import annotations
 
 import logging
 import os
+import re
 import time
 import uuid
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,7 +26,7 @@ from cinav.sweep.experiments import EXPERIMENTS, run_cell
 from cinav.sweep.spec import Cell, SweepSpec
 from cinav.sweep.table import ResultsTable
 
-__all__ = ["SweepResult", "run_sweep"]
+__all__ = ["MAX_WAIT_S", "MAX_WORKERS", "SweepResult", "check_scheduler_address", "run_sweep"]
 
 Progress = Callable[[int, int, "Mapping[str, Any] | None"], None]
 """``progress(done, total, row)``: once with ``row=None`` before the first cell is submitted
@@ -131,6 +132,60 @@ def _connect(scheduler: str | None, n_workers: int, processes: bool, wait_s: flo
     return client, None
 
 
+#: The most LocalCluster workers (``--workers``).
+MAX_WORKERS = 256
+
+#: The longest ``--wait`` (s) for a scheduler to answer and a worker to join.
+MAX_WAIT_S = 3600.0
+
+_ADDRESS_RE = re.compile(
+    r"(?:(?P<scheme>tcp|tls|ws|wss|ucx)://)?(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+)"
+    r":(?P<port>[0-9]{1,5})/?"
+)
+
+
+def check_scheduler_address(address: str) -> str:
+    """Return ``address`` if it reads as a Dask scheduler address, else raise.
+
+    Accepted: ``[tcp|tls|ws|wss|ucx://]HOST:PORT`` (``HOST`` a name, an IPv4 address or a
+    bracketed IPv6 one, ``PORT`` 1–65535) and ``inproc://…``; checked before Dask parses it,
+    whose own errors are a bare ``ValueError``.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``--scheduler`` and the form expected.
+    """
+    text = address.strip() if isinstance(address, str) else ""
+    if text.startswith("inproc://") and len(text) > len("inproc://") and " " not in text:
+        return address
+    m = _ADDRESS_RE.fullmatch(text)
+    if m is None or not 1 <= int(m.group("port")) <= 65535:
+        raise ConfigError(
+            f"--scheduler {address}: not a scheduler address; expected tcp://HOST:PORT "
+            "(PORT 1-65535), e.g. tcp://127.0.0.1:8786"
+        )
+    return address
+
+
+def _check_out(out: Path, inputs: Iterable[str | os.PathLike[str]]) -> None:
+    """The output folder and its two files, checked before any cell runs."""
+    from cinav.io.files import check_output
+
+    check_output(out, option="--out", folder=True)
+    existing = [p for p in inputs if os.path.lexists(p)]
+    if out.is_dir():
+        for name in ("spec.yaml", "results.csv"):
+            check_output(out / name, option="--out", inputs=existing)
+
+
+def _close(client: Any, cluster: Any) -> None:
+    if client is not None:
+        client.close()
+    if cluster is not None:
+        cluster.close()
+
+
 def run_sweep(
     spec: SweepSpec,
     out_dir: str | os.PathLike[str],
@@ -140,6 +195,7 @@ def run_sweep(
     processes: bool = True,
     progress: Progress | None = None,
     wait_s: float = 30.0,
+    inputs: Iterable[str | os.PathLike[str]] = (),
 ) -> SweepResult:
     """Run the cells of ``spec`` not yet done and record them in ``out_dir/results.csv``.
 
@@ -159,7 +215,11 @@ def run_sweep(
     progress : callable, optional
         See :data:`Progress`.
     wait_s : float, default 30
-        How long to wait for a scheduler to answer and for its first worker.
+        How long to wait for a scheduler to answer and for its first worker (at most
+        :data:`MAX_WAIT_S`).
+    inputs : iterable of path-like
+        Files the run read (the spec's ``source`` is one): ``out_dir/spec.yaml`` and
+        ``out_dir/results.csv`` must not be one of them.
 
     Returns
     -------
@@ -168,7 +228,8 @@ def run_sweep(
     Raises
     ------
     ConfigError
-        Bad ``n_workers`` or ``out_dir``, or a scheduler that cannot be reached.
+        Bad ``n_workers``, ``wait_s`` or ``out_dir``, a scheduler address that is not one,
+        or a scheduler that cannot be reached; checked before anything is written.
     DatasetError
         ``out_dir/results.csv`` exists but is not a sweep's table.
 
@@ -180,23 +241,44 @@ def run_sweep(
     under a cell (the scheduler gives up on it) is recorded the same way. On Ctrl-C the
     pending cells are cancelled and the table holds every cell finished so far.
     """
-    if isinstance(n_workers, bool) or not isinstance(n_workers, int) or n_workers < 1:
-        raise ConfigError(f"--workers must be an integer ≥ 1, got {n_workers!r}")
-    if not wait_s > 0:
-        raise ConfigError(f"--wait must be > 0 s, got {wait_s!r}")
+    if (
+        isinstance(n_workers, bool)
+        or not isinstance(n_workers, int)
+        or not 1 <= n_workers <= MAX_WORKERS
+    ):
+        raise ConfigError(
+            f"--workers must be an integer from 1 to {MAX_WORKERS}, got {n_workers!r}"
+        )
+    if (
+        isinstance(wait_s, bool)
+        or not isinstance(wait_s, (int, float))
+        or not (0 < wait_s <= MAX_WAIT_S)
+    ):
+        raise ConfigError(f"--wait must be > 0 and at most {MAX_WAIT_S:g} s, got {wait_s!r}")
+    if scheduler is not None:
+        check_scheduler_address(scheduler)
     if spec.experiment not in EXPERIMENTS:
         raise ConfigError(f"{spec.source}: unknown experiment {spec.experiment!r}")
     t0 = time.perf_counter()
     out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {out}: exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
     spec_path, table_path = out / "spec.yaml", out / "results.csv"
+    _check_out(out, [*inputs, spec.source])
     cells = spec.cells()
     table = ResultsTable.load(table_path)
     table.add_columns(EXPERIMENTS[spec.experiment].param_names)
     todo = [c for c in cells if table.status(c.key) != "ok"]
-    _write_spec(spec, spec_path)
+    # connect before anything is written: a scheduler that cannot be reached leaves no trace
+    client, cluster = _connect(scheduler, n_workers, processes, wait_s) if todo else (None, None)
+    try:
+        out.mkdir(exist_ok=True)
+        _write_spec(spec, spec_path)
+    except OSError as write_error:
+        _close(client, cluster)
+        why = write_error.strerror or write_error
+        raise ConfigError(f"--out {out}: cannot write ({why})") from None
+    except BaseException:
+        _close(client, cluster)
+        raise
     result = SweepResult(
         out_dir=out,
         table_path=table_path,
@@ -210,7 +292,7 @@ def run_sweep(
     )
     if progress is not None:
         progress(0, len(todo), None)
-    if not todo:
+    if client is None:
         if not table_path.exists():
             table.save()
         result.seconds = time.perf_counter() - t0
@@ -218,7 +300,6 @@ def run_sweep(
 
     from distributed import as_completed
 
-    client, cluster = _connect(scheduler, n_workers, processes, wait_s)
     run = uuid.uuid4().hex[:8]  # names this run's tasks only; no result depends on it
     futures = {}
     workers: set[str] = set()
@@ -253,9 +334,7 @@ def run_sweep(
         client.cancel([f for f, _ in futures.values()])
         raise
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        _close(client, cluster)
     result.workers = tuple(sorted(workers))
     result.seconds = time.perf_counter() - t0
     return result

@@ -37,17 +37,27 @@ import dataclasses
 import hashlib
 import itertools
 import json
+import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from cinav.config import Config, read_mapping
-from cinav.errors import ConfigError
+from cinav.config import Config, read_mapping, safe_yaml_load
+from cinav.errors import ConfigError, DatasetError
+from cinav.io.files import read_text
 from cinav.sweep.experiments import EXPERIMENTS, ParamValue, coerce_value, resolve_params
 
-__all__ = ["Cell", "SweepSpec", "cell_key", "load_spec", "parse_spec"]
+__all__ = ["MAX_CELLS", "Cell", "SweepSpec", "cell_key", "load_spec", "parse_spec"]
+
+#: The most cells a spec's grid may have (the product of its lists' lengths): the thesis's
+#: largest study (tables 3.1–3.2: methods × fitness × walks × seeds) has a few hundred; a
+#: grid beyond this is refused before any cell is built.
+MAX_CELLS = 100_000
+
+#: The largest spec file read (bytes).
+MAX_SPEC_BYTES = 1 << 20
 
 TOP_LEVEL_KEYS = ("experiment", "quick", "grid", "fixed", "defaults", "cells")
 
@@ -131,7 +141,7 @@ class SweepSpec(Config):
             "grid": {k: list(v) for k, v in self.grid.items()},
             "fixed": dict(self.fixed),
             "defaults": {k: v for k, v in used.items() if k not in self.grid | self.fixed},
-            "cells": len(self.cells()),
+            "cells": math.prod(len(v) for v in self.grid.values()),
         }
 
     def to_dict(self) -> dict[str, Any]:
@@ -261,6 +271,13 @@ def parse_spec(data: object, source: str = "<spec>") -> SweepSpec:
             raise _fail(source, f"grid.{key}", f"repeated values in {values!r}")
         grid[key] = coerced
 
+    n_cells = math.prod(len(v) for v in grid.values())
+    if n_cells > MAX_CELLS:
+        sizes = " × ".join(f"{len(v)} {k}" for k, v in grid.items())
+        raise _fail(
+            source, "grid", f"{sizes} = {n_cells} cells; a sweep may have at most {MAX_CELLS}"
+        )
+
     fixed_raw = data.get("fixed") or {}
     if not isinstance(fixed_raw, Mapping):
         raise _fail(source, "fixed", f"expected a mapping parameter → value, got {fixed_raw!r}")
@@ -287,7 +304,7 @@ def parse_spec(data: object, source: str = "<spec>") -> SweepSpec:
     )
     if "cells" in data:
         count = data["cells"]
-        n = len(spec.cells())
+        n = n_cells
         if isinstance(count, bool) or not isinstance(count, int) or count != n:
             raise _fail(source, "cells", f"the spec says {count!r} cells but its grid gives {n}")
     return spec
@@ -319,19 +336,21 @@ def load_spec(
         raise ConfigError("cinav sweep needs PyYAML and Dask: pip install 'cinav[sweep]'") from exc
     p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"{p}: no such sweep spec") from None
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read the sweep spec ({exc.strerror})") from None
+        text = read_text(p, what="a sweep spec (YAML)", max_bytes=MAX_SPEC_BYTES)
+    except DatasetError as exc:
+        if not os.path.lexists(p):
+            raise ConfigError(f"{p}: no such sweep spec") from None
+        raise ConfigError(str(exc)) from None
     try:
-        data = yaml.safe_load(text)
+        data = safe_yaml_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else "YAML"
         raise ConfigError(
-            f"{p}: {where}: not valid YAML ({getattr(exc, 'problem', exc)})"
+            f"{p}: {where}: not valid YAML ({getattr(exc, 'problem', None) or exc})"
         ) from None
+    except (ValueError, TypeError, RecursionError) as exc:  # bad !!int values and the like
+        raise ConfigError(f"{p}: not valid YAML ({exc})") from None
     spec = parse_spec(data, source=str(p))
     if config is None:
         return spec
