@@ -81,6 +81,7 @@ def evaluate(
     from cinav.config import load_config, save_config
     from cinav.errors import ConfigError
     from cinav.io import atomic_write_json, to_jsonable
+    from cinav.io.files import check_outputs, input_files
     from cinav.places.evaluate import EvaluationConfig, run_evaluation
 
     overrides = {"method": method, "tolerance": tolerance, "protocol": protocol}
@@ -98,6 +99,11 @@ def evaluate(
         )
     if filter == "none":
         cfg = dataclasses.replace(cfg, filter=None)
+    if json_out is not None:  # before any work: never an input, never lost after the run
+        check_outputs(
+            {"--json": json_out, "--json (its config)": config_path_for(json_out)},
+            inputs=input_files(walk_dir, reference, query, config),
+        )
     if walk_dir is not None or protocol is not None:
         if walk_dir is None or cfg.protocol is None:
             raise ConfigError("a walk protocol needs both WALK_DIR and --protocol")
@@ -118,7 +124,6 @@ def evaluate(
         )
     typer.echo(text)
     if json_out is not None:
-        json_out.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_json(json_out, to_jsonable(payload))
         config_out = save_config(config_path_for(json_out), cfg)
         typer.echo(f"wrote {json_out} and {config_out}")

@@ -83,12 +83,17 @@ def reproduce(
     """
     from cinav.datasets.shared import default_data_dir
     from cinav.errors import ConfigError
+    from cinav.io.files import check_output
     from cinav.report.reproduce import run_reproduce
 
     if data is None:
         data = default_data_dir()
-    elif not data.is_dir():
+    elif not os.path.isdir(data):  # isdir never raises; a name too long is no folder either
         raise ConfigError(f"--data {data}: no such folder")
+    check_output(out, option="--out", folder=True)  # before any chapter runs
+    if out.is_dir():
+        for name in ("results.json", "summary.md", "index.html"):
+            check_output(out / name, option="--out")
     names = None
     if only:
         names = [name.strip() for item in only for name in item.split(",") if name.strip()]

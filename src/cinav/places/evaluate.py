@@ -38,7 +38,7 @@ import numpy as np
 
 from cinav._checks import check_int
 from cinav.config import Config
-from cinav.errors import ConfigError, InputError
+from cinav.errors import ConfigError, DatasetError, InputError
 from cinav.places._common import check_choice
 from cinav.places.protocol_convex import ConvexProtocolConfig
 from cinav.places.protocol_lham import LHAMProtocolConfig
@@ -241,6 +241,11 @@ def evaluate_traversals(
     EvaluationResult
     """
     cfg = EvaluationConfig(method=method, filter=filter, tolerance=tolerance)
+    if len(query) == 0 or len(reference) == 0:
+        raise InputError(
+            f"nothing to evaluate: reference {len(reference)}, query {len(query)} frames; "
+            "expected at least one frame in each"
+        )
     if len(reference) != len(query):
         raise InputError(
             f"frame-aligned traversals must have equal lengths: reference {len(reference)}, "
@@ -305,11 +310,31 @@ def run_protocol(walk: Any, config: EvaluationConfig) -> Any:
     Returns
     -------
     LHAMProtocolResult, ConvexProtocolResult or OnlineProtocolResult
+
+    Raises
+    ------
+    DatasetError
+        If the walk has fewer than two travels (one to train on, one to test), or the
+        protocol's config leaves no travel to test on: a run that evaluated nothing is an
+        error, not an empty result.
     """
+    if config.protocol in PROTOCOLS and len(walk) < 2:
+        where = getattr(walk, "folder", "the walk")
+        raise DatasetError(
+            f"{where}: {len(walk)} travel(s); the {config.protocol} protocol needs at least "
+            "two (travel 1 to train on, the others to test)"
+        )
     if config.protocol == "lham":
         from cinav.places.protocol_lham import run_lham_protocol
 
-        return run_lham_protocol(walk, config.lham)
+        res = run_lham_protocol(walk, config.lham)
+        if not res.travels:
+            raise DatasetError(
+                f"{getattr(walk, 'folder', 'the walk')}: the lham protocol tested no travel "
+                f"(query_travels {config.lham.query_travels!r}); expected at least one "
+                "travel besides the map travel"
+            )
+        return res
     if config.protocol == "convex":
         from cinav.places.protocol_convex import run_convex_protocol
 

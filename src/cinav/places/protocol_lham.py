@@ -193,6 +193,12 @@ def run_lham_protocol(walk, config: LHAMProtocolConfig | None = None) -> LHAMPro
         if cfg.query_travels is None
         else list(cfg.query_travels)
     )
+    bad = [q for q in queries if not 0 <= q < n_trav]
+    if bad:
+        raise ConfigError(
+            f"run_lham_protocol: query_travels {bad} out of range for {n_trav} travels "
+            f"(0 to {n_trav - 1})"
+        )
     mem = cfg.memory()
     mtrav = walk[cfg.map_travel]
     mframes = _frames(mtrav, cfg.max_frames)
