@@ -165,6 +165,10 @@ def _run(args: list[str]) -> int:
     except KeyboardInterrupt:
         print("Aborted!", file=sys.stderr)
         return 130
+    except OSError as exc:  # a backstop: readers and writers name their files themselves
+        where = exc.filename if exc.filename is not None else "a file"
+        print(f"cinav: error: {where}: {exc.strerror or _one_line(exc)}", file=sys.stderr)
+        return 1
     except _exception_types("TyperException", "ClickException") as exc:
         show = getattr(exc, "show", None)
         if show is not None:
