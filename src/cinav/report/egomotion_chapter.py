@@ -68,6 +68,10 @@ OTHER_WALKS = (("125", "ccw"), ("125", "zz"), ("126", "cw"), ("126", "ccw"), ("1
 
 
 SEVENSCENES = ("tof", "7scenes_tsdf1000_seg0000_0699")
+#: The walks are recorded as the thesis recorded them (:data:`~cinav.simulate.tof_walk.
+#: TOF_WALK_PROFILES`): a frame on the operator's key press, after 0.12 m of travel or 17° of
+#: turn (≥ 50 % overlap, 3.3), and odometry calibrated on table 3.1's odometry row.
+WALK_PROFILE = "thesis"
 
 
 def _real_depth(seed: int, quick: bool, data_dir: Path | None) -> dict[str, Any] | None:
@@ -230,7 +234,7 @@ def run_egomotion_chapter(
 
     t0 = time.perf_counter()
     max_frames = 80 if quick else None
-    walk = simulate_tof_travel("125", "cw", seed, max_frames=max_frames)
+    walk = simulate_tof_travel("125", "cw", seed, max_frames=max_frames, profile=WALK_PROFILE)
     n = len(walk)
     true, odo = walk.true_poses, walk.odometry
     rows = THESIS_ROWS + CINAV_ROWS
@@ -304,7 +308,7 @@ def run_egomotion_chapter(
     others: dict[str, Any] = {}
     if not quick:
         for room, path in OTHER_WALKS:
-            w = simulate_tof_travel(room, path, seed)
+            w = simulate_tof_travel(room, path, seed, profile=WALK_PROFILE)
             res = evaluate_planar_walk(
                 w.clouds_robot, w.true_poses, w.odometry, ("es", *CINAV_ROWS), seed=seed
             )
@@ -368,7 +372,7 @@ def run_egomotion_chapter(
     real = _real_depth(seed, quick, data_dir)
 
     results: dict[str, Any] = {
-        "walk": {"room": "125", "path": "cw", "frames": n, "seed": seed},
+        "walk": {"room": "125", "path": "cw", "frames": n, "seed": seed, "profile": WALK_PROFILE},
         "table_3_1": t31,
         "table_3_2": t32,
         "paths": {k: v["poses"].tolist() for k, v in main.items() if "poses" in v}
@@ -381,10 +385,17 @@ def run_egomotion_chapter(
     lines = [
         "## Egomotion from ToF frames (thesis chapter 3)",
         "",
-        f"Simulated room 125, clockwise wall following, {n} frames (seed {seed}). Errors in mm "
-        "against the true path, unaligned, from the first frame (table 3.1's definitions); "
-        "ATE after a rigid alignment. Thesis: its own recorded 269-frame walk in the real room "
-        "125 — different data, shown for scale.",
+        f"Simulated room 125, clockwise wall following, {n} frames (seed {seed}), recorded as "
+        "the thesis recorded its walks (the `thesis` profile: a frame after 0.12 m of travel "
+        "or 17° of turn, whichever first, so that consecutive frames keep the ≥ 50 % overlap "
+        "of 3.3; odometry calibrated on table 3.1's odometry row over 100 seeds, so the "
+        "odometry row matches the thesis by construction on average, and one seed's walk "
+        "may differ from it by ±1.9 m in mean error). Errors in mm against the true path, "
+        "unaligned, from the first frame (table 3.1's definitions; the thesis measured "
+        "against its nominal path); ATE after a rigid alignment. Thesis: its own recorded "
+        "269-frame walk in the real room 125 — different data, shown for scale. The peers "
+        "(Besl, Zinsser, Jost, Chow) run planar (Δx, Δy, Δθ) here; the thesis ran them in "
+        "full 3-D and explains their divergence by it (3.3).",
         "",
         "### Table 3.1: path errors (mm)",
         "",
@@ -509,6 +520,7 @@ def run_egomotion_chapter(
         config={
             "seed": seed,
             "quick": quick,
+            "walk_profile": WALK_PROFILE,
             "frames": n,
             "codebook": 100,
             "frames_400": n400,
@@ -516,6 +528,8 @@ def run_egomotion_chapter(
         },
         figures=figures,
         data_note=(
-            "simulated rooms 125/126 and a Pioneer-like odometry, not the thesis's recorded walk"
+            "simulated rooms 125/126 recorded with the thesis's capture rule and an odometry "
+            "calibrated on table 3.1's odometry row, not the thesis's recorded walk; errors "
+            "against the true path (the thesis: its nominal path)"
         ),
     )
