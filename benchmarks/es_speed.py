@@ -5,9 +5,10 @@ Each measurement is compared with a peer measured in the same run (STYLE.md habi
 * ``NeuralGas(k, mode="batch", n_epochs=10)`` for k = 100, 200, 400 on a simulated SR-3000
   frame (about 15,000 filtered points, the xy columns as in the pipeline): the numba path
   with its default subsample (20 samples per codevector), the numpy twin on the same
-  subsample, a warm start from the previous frame's codebook (3 epochs, λ 1 → 0.01), and
-  the implementation before this change (numpy, every sample, full ranks; kept verbatim
-  below as ``_old_batch``). The quantisation error is always measured on the whole cloud;
+  subsample, a warm start from the previous frame's codebook (3 epochs, λ k/2 → 0.01, the
+  pipeline's since issue 14), and the implementation before this change (numpy, every
+  sample, full ranks; kept verbatim below as ``_old_batch``). The quantisation error is
+  always measured on the whole cloud;
 * ``es_register`` 100 vs 100 codevectors and 100 codevectors vs a dense 5000-point target
   cloud: ``backend="numba"`` (grid search), ``"numpy"`` (scipy kd-tree, the thesis's
   "ES kd-trees") and ``"bruteforce"`` (no search structure, the thesis's plain "ES");
@@ -104,8 +105,8 @@ def bench_ng(travel, seed: int, repeats: int, budget: float, quick: bool) -> lis
         cases = (
             (f"numba, {20 * k} samples", lambda fit=fit: fit(n_epochs=10, backend="numba")),
             (f"numpy twin, {20 * k} samples", lambda fit=fit: fit(n_epochs=10, backend="numpy")),
-            ("numba, warm start, 3 epochs", lambda fit=fit, warm=warm: fit(
-                n_epochs=3, lam=(1.0, 0.01), init=warm, backend="numba")),
+            ("numba, warm start, 3 epochs", lambda fit=fit, warm=warm, k=k: fit(
+                n_epochs=3, lam=(k / 2.0, 0.01), init=warm, backend="numba")),
             ("before (numpy, all samples)", lambda k=k: old_neural_gas(x, k, seed)),
         )  # fmt: skip
         for impl, fn in cases:

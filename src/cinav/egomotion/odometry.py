@@ -5,12 +5,14 @@ the wall-heading filter) and :meth:`Egomotion.register_frame` takes one frame th
 stages of Algorithm 3.1 and of cinav's additions, each a small method, as kiss-icp's
 ``KissICP.register_frame`` does:
 
-1. :meth:`~Egomotion._codebook`: a Neural Gas codebook of the cloud (appendix B.2);
+1. :meth:`~Egomotion._codebook`: a Neural Gas codebook of the cloud (appendix B.2), or a
+   SOM's with ``codebook_kind="som"`` (B.1);
 2. :meth:`~Egomotion._prior_step`: the motion prior (null motion, constant velocity or the
    odometry step);
 3. :meth:`~Egomotion._thesis_step`: the registration of the previous codebook onto the current
-   one by the ES (section 3.2.3) or one of the thesis's peers (:func:`register_step`),
-   composed as ``P_t = P_{t−1} · T_t⁻¹`` (3.2.4);
+   one by the ES (section 3.2.3) or one of the thesis's peers (:func:`register_step`; cinav's
+   ``es-dense`` scores the ES against the current frame's dense cloud), composed as
+   ``P_t = P_{t−1} · T_t⁻¹`` (3.2.4);
 4. :meth:`~Egomotion._refinement`: cinav's keyframe point-to-plane refinement
    (:mod:`cinav.egomotion.point_to_plane`);
 5. :meth:`~Egomotion._wall_heading`: cinav's heading fused with the walls' orientation
