@@ -10,8 +10,10 @@ very long runs) or replaces it by random bytes, and hands it to the reader. Two 
   values, numbering): a mutation may well leave a valid file, but a reader that returns NaN
   poses or a wrong shape has accepted garbage, which fails.
 
-Anything else (another exception, an invalid result) fails. Cases that fail today on a known
-defect are kept as ``xfail(strict=True)`` tests with their minimal input.
+Anything else (another exception, an invalid result) fails. The defects the fuzzing found
+(a 5000-digit image number, a 7-Scenes translation of 1e300 m, an intrinsics skew of 1e300,
+5000-digit integers and 5000 nested '[' in a JSON config) are fixed; their minimal inputs stay
+as tests. A new defect can be held as an ``xfail(strict=True)`` test plus ``known=`` below.
 
 There is no saved-map format in cinav yet (the issue's "map files"): nothing to fuzz there.
 
@@ -185,11 +187,6 @@ def outcome(
     return "accepted"
 
 
-def int_digit_limit(exc: BaseException) -> bool:
-    """Python's 4300-digit limit of int(): see test_optical_image_number_of_5000_digits."""
-    return isinstance(exc, ValueError) and "Exceeds the limit" in str(exc)
-
-
 @functools.cache
 def _scratch() -> Path:
     return Path(tempfile.mkdtemp(prefix="cinav-fuzz-"))
@@ -293,14 +290,9 @@ def test_read_travel_posiciones(data: st.DataObject) -> None:
     for k in (1, 2, 3):  # images are only listed, not read, when the travel is opened
         (folder / f"imagen_{k:04d}.bmp").write_bytes(b"")
     (folder / "posiciones.txt").write_bytes(data.draw(text_garbage(text)))
-    outcome(lambda: read_travel(folder), check_travel, known=int_digit_limit)
+    outcome(lambda: read_travel(folder), check_travel)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="ValueError (Python's 4300-digit int limit), not DatasetError, for an image "
-    "number of 5000 digits in posiciones.txt",
-)
 def test_optical_image_number_of_5000_digits(tmp_path):
     from cinav.datasets.optical_walk import read_travel
 
@@ -439,8 +431,7 @@ MAX_POSITION_M = 1e6
 def check_sevenscenes(seq: Any) -> None:
     n = len(seq)
     assert n == 1 and seq.poses.shape == (n, 4, 4) and finite(seq.poses)
-    if not _KNOWN_7S_TRANSLATION:
-        assert np.abs(seq.poses[:, :3, 3]).max() <= MAX_POSITION_M, seq.poses
+    assert np.abs(seq.poses[:, :3, 3]).max() <= MAX_POSITION_M, seq.poses
     R = seq.poses[:, :3, :3]
     np.testing.assert_allclose(
         R @ np.swapaxes(R, 1, 2), np.broadcast_to(np.eye(3), R.shape), atol=1e-9
@@ -470,11 +461,6 @@ def test_read_sevenscenes(which: str, data: st.DataObject) -> None:
     outcome(lambda: read_sevenscenes(root), check_sevenscenes)
 
 
-#: test_sevenscenes_pose_translation_1e300 fails today; while it does, the fuzzing above
-#: does not check the translation's bound (set to False with the fix).
-_KNOWN_7S_TRANSLATION = True
-
-
 def _sevenscenes_folder(root: Path, pose: str, intrinsics: str) -> Path:
     (root / "depth").mkdir(parents=True)
     (root / "pose").mkdir()
@@ -484,11 +470,6 @@ def _sevenscenes_folder(root: Path, pose: str, intrinsics: str) -> Path:
     return root
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="accepts garbage: a 7-Scenes pose with translation 1e300 m is read without error "
-    "(TUM files are bounded to ±1e6 m)",
-)
 def test_sevenscenes_pose_translation_1e300(tmp_path):
     from cinav.datasets.sevenscenes import read_sevenscenes
 
@@ -498,11 +479,6 @@ def test_sevenscenes_pose_translation_1e300(tmp_path):
         read_sevenscenes(root)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="accepts garbage: camera-intrinsics.txt with skew K[0, 1] = 1e300 is read without "
-    "error (K[1, 0] is checked, K[0, 1] is not, and the skew is then dropped)",
-)
 def test_sevenscenes_intrinsics_skew_1e300(tmp_path):
     from cinav.datasets.sevenscenes import read_sevenscenes
 
@@ -769,26 +745,14 @@ def test_load_config(suffix: str, data: st.DataObject) -> None:
     path = fresh_dir() / f"mount{suffix}"
     text = _config_texts()[suffix]
     path.write_bytes(data.draw(st.one_of(text_garbage(text), st.sampled_from(YAML_BOMBS))))
-    known = json_recursion if suffix == ".json" else None
-    outcome(lambda: read_mapping(path), check_mapping, known=known)
-    outcome(lambda: load_config(path, Mount), check_mount, known=known)
+    outcome(lambda: read_mapping(path), check_mapping)
+    outcome(lambda: load_config(path, Mount), check_mount)
 
 
 def check_mapping(mapping: Any) -> None:
     assert isinstance(mapping, dict), mapping
 
 
-def json_recursion(exc: BaseException) -> bool:
-    """json.loads' RecursionError and int-digit ValueError: test_config_bombs[1-.json] and
-    test_json_config_integer_of_5000_digits."""
-    return isinstance(exc, RecursionError) or int_digit_limit(exc)
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="ValueError (Python's 4300-digit int limit), not ConfigError, from read_mapping on "
-    "a .json file holding an integer of 5000 digits (only JSONDecodeError is caught)",
-)
 def test_json_config_integer_of_5000_digits(tmp_path) -> None:
     from cinav.config import read_mapping
 
@@ -800,19 +764,11 @@ def test_json_config_integer_of_5000_digits(tmp_path) -> None:
 
 @pytest.mark.parametrize("suffix", [".json", ".yaml"])
 @pytest.mark.parametrize("bomb", range(len(YAML_BOMBS)))
-def test_config_bombs(suffix: str, bomb: int, tmp_path, request) -> None:
+def test_config_bombs(suffix: str, bomb: int, tmp_path) -> None:
     """Every bomb, in both formats: refused with a ConfigError (or read as a valid mapping)."""
     from cinav.config import load_config, read_mapping
     from cinav.tof.mount import Mount
 
-    if suffix == ".json" and YAML_BOMBS[bomb].startswith(b"[["):
-        request.applymarker(
-            pytest.mark.xfail(
-                strict=True,
-                reason="RecursionError, not ConfigError, from read_mapping on a .json file "
-                "of 5000 nested '[' (json.loads; only the YAML branch catches RecursionError)",
-            )
-        )
     path = tmp_path / f"bomb{suffix}"
     path.write_bytes(YAML_BOMBS[bomb])
     outcome(lambda: read_mapping(path), check_mapping)

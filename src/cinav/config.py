@@ -196,6 +196,8 @@ def read_mapping(path: str | os.PathLike[str]) -> dict[str, Any]:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
             raise ConfigError(f"{p}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+        except (ValueError, RecursionError) as exc:  # 5000-digit integers, 5000 nested '['
+            raise ConfigError(f"{p}: not valid JSON ({_short(exc)})") from None
     else:
         try:
             import yaml
@@ -256,6 +258,11 @@ def safe_yaml_load(text: str, *, max_nodes: int = MAX_YAML_NODES) -> Any:
         return loader.construct_document(node)
     finally:
         loader.dispose()
+
+
+def _short(exc: BaseException) -> str:
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= 200 else text[:199] + "…"
 
 
 def save_config(path: str | os.PathLike[str], config: Any) -> Path:

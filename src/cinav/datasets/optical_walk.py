@@ -77,7 +77,7 @@ TRUE_POSES_FILE = "poses_true.txt"
 _EXPECTED_IMAGE = "an 8-bit grayscale BMP of 628×242 pixels (width × height)"
 _IMAGE_RE = re.compile(r"imagen_(\d+)\.bmp", re.IGNORECASE | re.ASCII)
 _TRAVEL_RE = re.compile(r"\d\d", re.ASCII)
-_NUMBER_RE = re.compile(r"#?(\d+)", re.ASCII)
+_NUMBER_RE = re.compile(r"#?(\d{1,9})", re.ASCII)  # a walk has far fewer images
 _POSE_FIELDS = "'#image x y θ' (image number, x mm, y mm, θ degrees)"
 #: Bounds of a pose file's values: a robot's walk spans metres, not 10 km (x, y in mm); the
 #: heading may be unwrapped over many turns, but not over a million degrees.

@@ -292,10 +292,19 @@ def _read_matrix(path: Path, shape: tuple[int, int], what: str) -> np.ndarray:
     return m
 
 
+#: Camera positions within 1000 km, as for TUM trajectories (cinav.io.trajectory).
+_MAX_POSITION_M = 1e6
+
+
 def _read_pose(path: Path) -> np.ndarray:
     T = _read_matrix(path, (4, 4), "4×4 camera-to-world pose")
     if not np.allclose(T[3], [0, 0, 0, 1], atol=1e-6):
         raise DatasetError(f"{path}: last row of the pose must be 0 0 0 1, got {T[3].tolist()}")
+    if np.abs(T[:3, 3]).max() > _MAX_POSITION_M:
+        raise DatasetError(
+            f"{path}: translation {T[:3, 3].tolist()} is beyond ±{_MAX_POSITION_M:g} m; "
+            "expected a camera pose"
+        )
     R = T[:3, :3]
     if np.abs(R @ R.T - np.eye(3)).max() > 1e-2 or np.linalg.det(R) < 0:
         raise DatasetError(f"{path}: the pose's rotation block is not close to a rotation")
@@ -322,6 +331,7 @@ def _read_intrinsics(path: Path) -> tuple[float, float, float, float]:
         raise DatasetError(
             f"{path}: principal point ({cx:g}, {cy:g}) is beyond ±{_CENTRE_BOUND:g} pixels"
         )
-    if not np.allclose(K[2], [0, 0, 1]) or K[1, 0] != 0:
-        raise DatasetError(f"{path}: expected K = [[fx, s, cx], [0, fy, cy], [0, 0, 1]]")
+    if not np.allclose(K[2], [0, 0, 1]) or K[1, 0] != 0 or K[0, 1] != 0:
+        # cinav's pinhole model has no skew: a non-zero K[0, 1] would be dropped silently
+        raise DatasetError(f"{path}: expected K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]")
     return (fx, fy, cx, cy)
