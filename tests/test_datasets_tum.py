@@ -110,3 +110,11 @@ def test_huge_groundtruth_values_are_refused(tmp_path):
     (root / "groundtruth.txt").write_text("1.0 1e300 0 0 0 0 0 1\n")
     with pytest.raises(DatasetError, match=r"groundtruth\.txt, line 1: position \(m\) beyond"):
         read_tum_rgbd(root)
+
+
+@pytest.mark.parametrize("name", ["/etc/passwd", "../outside.png", "depth/../../x.png"])
+def test_listed_files_stay_inside_the_sequence(tmp_path, name):
+    root = _write(tmp_path / "s")
+    (root / "depth.txt").write_text(f"1.0 {name}\n")
+    with pytest.raises(DatasetError, match="is outside the sequence folder"):
+        read_tum_rgbd(root)

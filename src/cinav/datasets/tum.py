@@ -164,6 +164,12 @@ def read_tum_rgbd(folder: str | os.PathLike[str], *, max_difference: float = 0.0
                 f"from 0 to {_MAX_TIMESTAMP:g}"
             )
         p = root / fields[1]
+        rel = Path(fields[1])
+        if rel.is_absolute() or ".." in rel.parts:
+            raise DatasetError(
+                f"{listing}, line {lineno}: {fields[1]!r} is outside the sequence folder; "
+                "expected a path relative to it (e.g. depth/1305031453.374112.png)"
+            )
         if not os.path.lexists(p):
             raise DatasetError(f"{listing}, line {lineno}: depth file {p} does not exist")
         check_regular_file(p, what=f"the depth image listed on line {lineno} of {listing}")
