@@ -378,15 +378,11 @@ ROWS = [
         "out-is-input-egomotion-evaluate",
         _egomotion_json_is_input,
         "--json",
-        xfail="cli/egomotion.py evaluate writes --json over --reference/--estimate: no "
-        "check_output(json_out, inputs=[reference, estimate]) before the work",
     ),
     Row(
         "out-missing-folder-egomotion-evaluate",
         _evaluate(_A, "--json", "nosuch/x.json"),
         "--json",
-        xfail="cli/egomotion.py evaluate does not check --json before the work; the "
-        "write fails afterwards (now a one-line WriteError naming the file, not --json)",
     ),
     Row("out-is-input-places", _places_json(lambda t, w: w / "01" / "posiciones.txt"), "--json"),
     Row("out-is-folder-places", _places_json(lambda t, w: w), "--json"),
@@ -473,8 +469,6 @@ ROWS = [
         "long-name-egomotion-dataset",
         lambda t, d: ["egomotion", "run", str(t / LONG), "--out", str(t / "o.tum")],
         LONG[:50],
-        xfail="egomotion/run.py _input_files calls Path.is_dir() on the dataset, which raises "
-        "OSError(ENAMETOOLONG) on Python 3.11; use cinav.io.files.input_files",
     ),
     # non-UTF-8 bytes
     Row(

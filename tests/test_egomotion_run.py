@@ -154,7 +154,7 @@ def test_run_dataset_checks_outputs_before_work(walk, tmp_path):
     an_input = next(p for p in data.rglob("*") if p.is_file())
     with pytest.raises(ConfigError, match=r"out .*: is one of the inputs"):
         run_dataset(data, None, an_input)
-    with pytest.raises(ConfigError, match="two outputs"):
+    with pytest.raises(ConfigError, match="also given as"):
         run_dataset(data, None, tmp_path / "a.tum", reference_out=tmp_path / "a.tum")
     with pytest.raises(ConfigError, match="method"):
         run_dataset(data, {"method": "slam"}, tmp_path / "b.tum")

@@ -192,10 +192,12 @@ def evaluate(
     from cinav.errors import ConfigError, DatasetError
     from cinav.geometry import planar_path, relative_to_first
     from cinav.io import atomic_write_json
+    from cinav.io.files import check_outputs
     from cinav.io.trajectory import read_tum_trajectory, tum_to_matrices
 
     if align not in ("rigid", "scale", "none"):
         raise ConfigError(f"--align must be rigid, scale or none, got {align!r}")
+    check_outputs({"--json": json_out}, inputs=[reference, estimate])  # before the work
     ref = read_tum_trajectory(reference)
     est = read_tum_trajectory(estimate)
     idx = associate(est.timestamps, ref.timestamps, max_difference)

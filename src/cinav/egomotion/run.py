@@ -164,37 +164,35 @@ def _as_layers(config) -> list[Mapping[str, Any]]:
     )
 
 
-def _input_files(path: Path) -> set[Path]:
-    if path.is_dir():
-        return {p.resolve() for p in path.rglob("*") if p.is_file()}
-    return {path.resolve()}
-
-
 def check_outputs(
     dataset: str | os.PathLike[str], **outputs: str | os.PathLike[str] | None
 ) -> None:
     """Refuse outputs that cannot be written, before any work starts.
 
     Each output's folder must exist and be writable; the output must not be a folder, one of
-    the dataset's files, or another output.
+    the dataset's files, or another output (:func:`cinav.io.files.check_outputs`). The
+    keywords are :func:`run_dataset`'s parameter names; the messages name the CLI's options.
 
     Raises
     ------
     ConfigError
         Naming the output and what is wrong.
     """
-    from cinav.io.files import check_output
+    from cinav.io.files import check_outputs as check_all
+    from cinav.io.files import input_files
 
-    inputs = _input_files(Path(dataset))
-    seen: set[Path] = set()
-    for option, out in outputs.items():
-        if out is None:
-            continue
-        p = check_output(out, option=option, inputs=inputs)
-        r = p.resolve()
-        if r in seen:
-            raise ConfigError(f"{p}: given for two outputs")
-        seen.add(r)
+    options = {_OPTION.get(name, name): out for name, out in outputs.items()}
+    check_all(options, inputs=input_files(dataset))
+
+
+#: run_dataset's output parameters → the ``cinav egomotion run`` options that set them
+_OPTION = {
+    "out": "--out",
+    "reference_out": "--reference-out",
+    "summary_out": "--json",
+    "config_out": "config file",
+    "save_rrd": "--save-rrd",
+}
 
 
 def default_config_path(out: str | os.PathLike[str]) -> Path:
