@@ -56,6 +56,7 @@ LABELS = {
     "zinsser": "Zinsser ICP",
     "jost": "Jost multi-resolution ICP",
     "chow": "Chow dynamic GA",
+    "es-dense": "cinav: ES, fitness on the dense next cloud",
     "p2pl": "cinav: point-to-plane, constant velocity",
     "p2pl+odometry": "cinav: point-to-plane + odometry (MAP)",
     "es-p2pl": "cinav: ES → point-to-plane",
@@ -63,7 +64,7 @@ LABELS = {
     "p2pl+odometry+walls": "cinav: point-to-plane + odometry + wall heading (smoothed)",
 }
 THESIS_ROWS = ("es", "es-mean", "zinsser", "besl", "chow", "jost")
-CINAV_ROWS = ("p2pl", "p2pl+odometry", "es-p2pl+odometry", "p2pl+odometry+walls")
+CINAV_ROWS = ("es-dense", "p2pl", "p2pl+odometry", "es-p2pl+odometry", "p2pl+odometry+walls")
 OTHER_WALKS = (("125", "ccw"), ("125", "zz"), ("126", "cw"), ("126", "ccw"), ("126", "zz"))
 
 
