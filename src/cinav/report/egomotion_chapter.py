@@ -176,7 +176,7 @@ def _overlap_experiment(
     every ``s``-th frame of the walk, ``s`` in :data:`OVERLAP_STRIDES`; per step, the share of
     the next frame's points the previous one saw (:func:`~cinav.egomotion.overlap.frame_overlap`,
     true motion) and the step's errors. Turn steps: a true turn of more than 5°. ``frames``:
-    use only the walk's first frames (the quick run: 45, the first corner included)."""
+    use only the walk's first frames (the quick run: 36, the first corner included)."""
     from cinav.egomotion.overlap import frame_overlap, step_errors, true_steps
     from cinav.viz.egomotion import overlap_figure
 
@@ -227,14 +227,15 @@ def run_egomotion_chapter(
     *, seed: int = 0, quick: bool = False, data_dir: Path | None = None
 ) -> ChapterResult:
     """Simulate the walks, run every method, and regenerate tables 3.1, 3.2 and figures
-    3.2–3.6 and 3.8–3.11. ``quick``: the first 80 frames of room 125 CW, 400 codevectors on
-    20 frames, no other walks. ``data_dir``: the real-data root (``--data``); with the
-    7-Scenes sequence under it, its APE on the SR-3000 grid is added."""
+    3.2–3.6 and 3.8–3.11. ``quick``: the first 50 frames of room 125 CW, 400 codevectors
+    and the brute-force ES on 10 frames, no other walks. ``data_dir``: the real-data root
+    (``--data``); with the 7-Scenes sequence under it, its APE on the SR-3000 grid is
+    added."""
     from cinav.viz import png_bytes
     from cinav.viz.egomotion import error_figure, path_figure
 
     t0 = time.perf_counter()
-    max_frames = 80 if quick else None
+    max_frames = 50 if quick else None
     walk = simulate_tof_travel("125", "cw", seed, max_frames=max_frames, profile=WALK_PROFILE)
     n = len(walk)
     true, odo = walk.true_poses, walk.odometry
@@ -258,13 +259,13 @@ def run_egomotion_chapter(
         t31.append(row)
 
     # table 3.2: times with 100 and 400 codevectors, ES with and without a kd-tree
-    n400 = 20 if quick else n
+    n400 = 10 if quick else n
     sub = slice(0, n400)
     timing_rows = ("es", "zinsser", "besl", "chow", "jost")
     res400 = evaluate_planar_walk(
         walk.clouds_robot[sub], true[sub], odo[sub], timing_rows, codebook=400, seed=seed
     )
-    n_brute = min(n, 20)
+    n_brute = min(n, 10 if quick else 20)
     backends = {}
     for label, backend in (("es (no kd-tree)", "bruteforce"), ("es (kd-tree)", "numpy")):
         b = evaluate_planar_walk(
@@ -367,7 +368,7 @@ def run_egomotion_chapter(
     }
     figs |= _sensor_figures(walk, seed)
     overlap_rows, figs["es_error_vs_overlap.png"] = _overlap_experiment(
-        walk, seed, 45 if quick else None
+        walk, seed, 36 if quick else None
     )
     figures = {k: png_bytes(f) for k, f in figs.items()}
     real = _real_depth(seed, quick, data_dir)
