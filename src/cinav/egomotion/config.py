@@ -199,19 +199,6 @@ class EgomotionConfig(Config):
             raise ConfigError(
                 f"es_backend must be one of {', '.join(BACKENDS)}, got {self.es_backend!r}"
             )
-        for name in (
-            "voxel_mm",
-            "source_voxel_mm",
-            "max_distance_mm",
-            "min_distance_mm",
-            "kernel_mm",
-            "keyframe_mm",
-            "keyframe_deg",
-        ):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f"{name} must be positive, got {getattr(self, name)}")
-        if self.source_points < 10 or self.icp_iterations < 1 or self.normals_k < 3:
-            raise ConfigError("source_points ≥ 10, icp_iterations ≥ 1 and normals_k ≥ 3 expected")
         for name, low in (
             ("ng_epochs", 1),
             ("es_max_generations", 1),

@@ -73,10 +73,8 @@ def frame_overlap(source, target, step_mm_deg, *, radius_mm: float = 50.0) -> fl
     radius = check_real("radius_mm", radius_mm, high=1e4)
     if len(s) == 0 or len(t) == 0:
         return 0.0
-    dx, dy, dth = (float(v) for v in step_mm_deg)
-    c, sn = np.cos(np.radians(dth)), np.sin(np.radians(dth))
+    M = planar_to_matrix(np.asarray(step_mm_deg, dtype=float)[None], degrees=True)[0]
     moved = t.copy()
-    moved[:, 0] = c * t[:, 0] - sn * t[:, 1] + dx
-    moved[:, 1] = sn * t[:, 0] + c * t[:, 1] + dy
+    moved[:, :2] = t[:, :2] @ M[:2, :2].T + M[:2, 2]
     d, _ = cKDTree(s).query(moved, k=1, distance_upper_bound=radius)
     return float(np.mean(np.isfinite(d)))

@@ -195,6 +195,14 @@ _OPTION = {
 }
 
 
+def _write_tum(path: str | os.PathLike[str], matrices: np.ndarray, ts: np.ndarray, header: str):
+    """Write (n, 4, 4) poses in metres as a TUM trajectory, atomically."""
+    from cinav.io.trajectory import matrices_to_tum, write_tum_trajectory
+
+    tr = matrices_to_tum(matrices, ts)
+    return write_tum_trajectory(path, ts, tr.positions, tr.quaternions, header=header)
+
+
 def default_config_path(out: str | os.PathLike[str]) -> Path:
     """Where the resolved config goes beside an estimate: ``est.tum`` → ``est.config.yaml``."""
     p = Path(out)
@@ -250,7 +258,6 @@ def run_dataset(
     from cinav.egomotion.metrics import trajectory_errors
     from cinav.geometry import relative_to_first
     from cinav.io import atomic_write_json, to_jsonable
-    from cinav.io.trajectory import matrices_to_tum, write_tum_trajectory
 
     if config_out is True:
         config_out = None if out is None else default_config_path(out)
@@ -295,14 +302,11 @@ def run_dataset(
     written = res.camera_matrices() if cfg.frame == "camera" else res.matrices
     trajectory = None
     if out is not None:
-        tr = matrices_to_tum(written, ts)
-        trajectory = write_tum_trajectory(
+        trajectory = _write_tum(
             out,
+            written,
             ts,
-            tr.positions,
-            tr.quaternions,
-            header=f"cinav egomotion run {seq.name} --method {ego.method} --frame {cfg.frame} "
-            "(estimate)",
+            f"cinav egomotion run {seq.name} --method {ego.method} --frame {cfg.frame} (estimate)",
         )
     summary: dict[str, Any] = {
         "dataset": str(path),
@@ -321,13 +325,8 @@ def run_dataset(
         ref = relative_to_first(seq.reference[:n])
         summary["errors"] = trajectory_errors(res.matrices, ref)
         if reference_out is not None:
-            rq = matrices_to_tum(ref, ts)
-            reference = write_tum_trajectory(
-                reference_out,
-                ts,
-                rq.positions,
-                rq.quaternions,
-                header=f"reference of {seq.name} (first frame = origin)",
+            reference = _write_tum(
+                reference_out, ref, ts, f"reference of {seq.name} (first frame = origin)"
             )
     if rec is not None:
         rec.trajectory(res.matrices, seq.reference[:n] if seq.reference is not None else None)
