@@ -136,3 +136,50 @@ def test_missing_config_file_is_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.splitlines()
     assert rc == 1 and len(err) == 1 and err[0].startswith("cinav: error: ")
     assert "nope.yaml: cannot read the config file" in err[0]
+
+
+# --- cinav places map / localise (issue 17) ---------------------------------------------
+
+
+def test_map_then_localise_a_folder_writes_one_record_per_frame(tmp_path, capsys):
+    ref, qry = _scenes(tmp_path, seed=4, n=10)
+    out = tmp_path / "m.npz"
+    assert main(["places", "map", str(ref), "--method", "hog", "--out", str(out)]) == 0
+    assert "hog map of 10 places" in capsys.readouterr().out
+    lines = tmp_path / "loc.jsonl"
+    args = ["places", "localise", "--map", str(out), str(qry), "--json-lines", str(lines)]
+    assert main([*args, "--filter", "vote"]) == 0
+    records = [json.loads(x) for x in lines.read_text().splitlines()]
+    assert [r["frame"] for r in records] == list(range(10))
+    assert np.mean([r["place"] == r["frame"] for r in records]) >= 0.8
+    assert {"place", "raw_place", "outcome", "score", "seconds", "map_frame"} <= set(records[0])
+    capsys.readouterr()
+    assert main(["places", "localise", "--map", str(out), str(qry), "--max-frames", "3",
+                 "--json-lines", "-"]) == 0  # fmt: skip
+    assert len(capsys.readouterr().out.strip().splitlines()) == 3
+
+
+def test_map_and_localise_bad_inputs_are_one_line_errors(tmp_path, capsys):
+    ref, qry = _scenes(tmp_path, seed=5, n=6)
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"PK\x03\x04 truncated")
+    cases = [
+        (["places", "localise", "--map", str(bad), str(qry)], str(bad)),
+        (["places", "localise", "--map", str(tmp_path / "nope.npz"), str(qry)], "nope.npz"),
+        (["places", "map", str(ref), "--out", str(tmp_path / "no" / "m.npz")], "does not exist"),
+        (["places", "map", str(ref), "--spacing", "0.6", "--out", str(tmp_path / "m.npz")],
+         "odometry"),
+        (["places", "map", str(ref), "--method", "sift", "--out", str(tmp_path / "m.npz")],
+         "method"),
+    ]  # fmt: skip
+    for argv, needle in cases:
+        assert main(argv) == 1
+        err = capsys.readouterr().err.strip()
+        assert needle in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "m.npz").exists()
+    assert main(["places", "map", str(ref), "--out", str(tmp_path / "m.npz")]) == 0
+    # the output is checked before any frame is read: a missing folder fails at once
+    argv = ["places", "localise", "--map", str(tmp_path / "m.npz"), str(tmp_path / "missing"),
+            "--json-lines", str(tmp_path / "no" / "x.jsonl")]  # fmt: skip
+    assert main(argv) == 1
+    assert "--json-lines" in capsys.readouterr().err

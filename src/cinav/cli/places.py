@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
+import numpy as np
 import typer
 
 __all__ = ["config_path_for", "places_app", "register"]
@@ -147,6 +148,213 @@ def _drop_long(d):
     if isinstance(d, list):
         return [_drop_long(v) for v in d]
     return d
+
+
+# --- saved maps and the live localiser (C.4.1) ------------------------------------------
+
+VIDEO_SUFFIXES = (".avi", ".mp4", ".mkv", ".mov", ".m4v", ".mpg", ".mpeg", ".webm")
+
+
+def _source_frames(source: str, max_frames: int | None):
+    """``(frames iterable, travel or None, description)`` of a localisation SOURCE.
+
+    A thesis travel folder (``imagen_####.bmp`` + ``posiciones.txt``), a folder of images,
+    a video file (OpenCV), or ``camera:N`` (OpenCV device N).
+    """
+    import itertools
+
+    from cinav.errors import ConfigError, DatasetError
+
+    limit = (lambda it: itertools.islice(it, max_frames)) if max_frames else (lambda it: it)
+    if source.startswith("camera:"):
+        dev = source.removeprefix("camera:")
+        if not dev.isdigit():
+            raise ConfigError(f"SOURCE {source}: expected camera:N with N a device number")
+        return limit(_capture_frames(int(dev), source)), None, f"camera {dev}"
+    path = Path(source)
+    if path.is_dir():
+        frames = _frames(path)
+        travel = frames if hasattr(frames, "odometry") else None
+        return limit(iter(frames)), travel, str(path)
+    if path.suffix.lower() in VIDEO_SUFFIXES:
+        from cinav.io.files import check_regular_file
+
+        check_regular_file(path, what="a video file")
+        return limit(_capture_frames(str(path), source)), None, str(path)
+    if not path.exists():
+        raise DatasetError(f"{source}: no such file or folder; expected a travel folder, a "
+                           "folder of images, a video file or camera:N")  # fmt: skip
+    raise DatasetError(
+        f"{source}: not a folder or a video ({', '.join(VIDEO_SUFFIXES)}); expected a travel "
+        "folder, a folder of images, a video file or camera:N"
+    )
+
+
+def _capture_frames(device, label: str):
+    """Gray frames from an OpenCV capture until it ends (a generator)."""
+    from cinav.errors import DatasetError
+
+    try:
+        import cv2
+    except ImportError:  # pragma: no cover - opencv is a dependency
+        raise DatasetError(
+            f"{label}: reading video needs OpenCV: pip install opencv-python"
+        ) from None
+    cap = cv2.VideoCapture(device)
+    if not cap.isOpened():
+        raise DatasetError(f"{label}: OpenCV cannot open it; expected a video or a camera")
+    try:
+        while True:
+            ok, frame = cap.read()
+            if not ok:
+                return
+            yield cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY) if frame.ndim == 3 else frame
+    finally:
+        cap.release()
+
+
+@places_app.command("map")
+def map_command(
+    source: Annotated[
+        Path, typer.Argument(help="The map travel: a thesis travel folder or a folder of images.")
+    ],
+    out: Annotated[Path, typer.Option("--out", help="The map file to write (.npz).")],
+    method: Annotated[
+        str,
+        typer.Option(
+            "--method", help="lham, hog, dct, pixels, patchnorm, dct-online, pca, convex."
+        ),
+    ] = "lham",
+    spacing: Annotated[
+        float | None,
+        typer.Option("--spacing", help="A view every S metres of odometry (travels; thesis 0.6)."),
+    ] = None,
+    every: Annotated[int | None, typer.Option("--every", help="A view every N-th frame.")] = None,
+    unsupervised: Annotated[
+        bool,
+        typer.Option("--unsupervised", help="LHAM: store a view whenever none recognises it."),
+    ] = False,
+    tolerance: Annotated[
+        float | None, typer.Option("--tolerance", help="LHAM: violating-pixel fraction accepted.")
+    ] = None,
+    keep_views: Annotated[
+        bool, typer.Option("--keep-views", help="Store the views in the map too.")
+    ] = False,
+) -> None:
+    """Build a place map from one travel and save it (C.4.1's map-building program).
+
+    Default spacing: 0.6 m of odometry on a thesis travel (2.3.2), every frame on a folder
+    of images; ``dct-online`` picks its own landmarks (2.5).
+    """
+    from cinav.errors import ConfigError
+    from cinav.io.files import check_outputs, input_files
+    from cinav.places.localiser import build_map
+
+    check_outputs({"--out": out}, inputs=input_files(source))
+    frames = _frames(source)
+    odometry = getattr(frames, "odometry", None)
+    if spacing is not None and odometry is None:
+        raise ConfigError(f"--spacing needs odometry; {source} is a folder of images (use --every)")
+    if spacing is None and every is None and not unsupervised and method != "dct-online":
+        if odometry is not None:
+            spacing = 0.6
+    positions = None
+    poses = getattr(frames, "true_poses", None)
+    poses = odometry if poses is None else poses
+    if poses is not None:
+        P = np.asarray(poses, dtype=np.float64)
+        positions = np.column_stack([P[:, 0] / 1000.0, P[:, 1] / 1000.0, np.radians(P[:, 2])])
+    options: dict[str, Any] = {} if tolerance is None else {"tolerance": tolerance}
+    place_map = build_map(
+        frames,
+        method,
+        odometry=odometry,
+        spacing_m=spacing,
+        every=every,
+        unsupervised=unsupervised,
+        positions=positions,
+        keep_views=keep_views,
+        source=str(source),
+        **options,
+    )
+    place_map.save(out)
+    typer.echo(
+        f"{method} map of {place_map.n_places} places from {len(frames)} frames: wrote {out}"
+    )
+
+
+@places_app.command("localise")
+def localise_command(
+    source: Annotated[
+        str,
+        typer.Argument(help="A travel folder, a folder of images, a video file or camera:N."),
+    ],
+    map_file: Annotated[Path, typer.Option("--map", help="A map from cinav places map.")],
+    json_lines: Annotated[
+        str | None,
+        typer.Option("--json-lines", help="One JSON record per frame to this file (- : stdout)."),
+    ] = None,
+    filter: Annotated[
+        str, typer.Option("--filter", help="vote (the voting filter, causal) or none.")
+    ] = "none",
+    max_frames: Annotated[
+        int | None, typer.Option("--max-frames", help="Stop after N frames.")
+    ] = None,
+) -> None:
+    """Localise every frame of SOURCE against a saved map (C.4.1's localisation program).
+
+    Each record: frame, place (−1 none, −2 multiple), raw place before the filter, outcome,
+    score, the map frame and pose of the place, and the seconds the step took. A file given
+    to ``--json-lines`` appears complete when the stream ends (or on Ctrl-C); ``-`` streams
+    the records to stdout as they come.
+    """
+    import json as _json
+
+    from cinav.errors import ConfigError
+    from cinav.io.files import check_outputs, input_files
+    from cinav.places.localiser import Localiser
+    from cinav.places.map_file import PlaceMap
+
+    if filter not in ("none", "vote"):
+        raise ConfigError(f"--filter: expected vote or none, got {filter!r}")
+    if max_frames is not None and max_frames < 1:
+        raise ConfigError(f"--max-frames: expected an integer ≥ 1, got {max_frames}")
+    to_file = json_lines not in (None, "-")
+    if to_file:
+        check_outputs(
+            {"--json-lines": json_lines},
+            inputs=input_files(map_file, None if source.startswith("camera:") else source),
+        )
+    loc = Localiser(PlaceMap.load(map_file), filter=None if filter == "none" else "vote")
+    frames, _travel, label = _source_frames(source, max_frames)
+    counts = {"one": 0, "multiple": 0, "none": 0}
+    seconds, lines = 0.0, []
+    try:
+        for frame in frames:
+            step = loc.step(frame)
+            counts[step.outcome] += 1
+            seconds += step.seconds
+            line = _json.dumps(step.as_dict())
+            if json_lines == "-":
+                typer.echo(line)
+            elif to_file:
+                lines.append(line)
+    finally:
+        if to_file:
+            from cinav.io import atomic_write_text
+
+            atomic_write_text(str(json_lines), "".join(f"{x}\n" for x in lines))
+    n = sum(counts.values())
+    if n == 0:
+        raise ConfigError(f"{label}: no frames to localise")
+    summary = (
+        f"{label}: {n} frames against {map_file} ({loc.method}, {loc.map.n_places} places): "
+        + ", ".join(f"{k} {v / n:.1%}" for k, v in counts.items())
+        + f", {n / seconds if seconds > 0 else float('inf'):.0f} frames/s"
+    )
+    typer.echo(summary, err=json_lines == "-")
+    if to_file:
+        typer.echo(f"wrote {json_lines}")
 
 
 def register(app: typer.Typer) -> None:

@@ -14,6 +14,9 @@ Modules (pure: arrays and opened datasets in, arrays and result objects out; no 
 - :mod:`.features` — DCT, pixels and the illumination-robust patch-normalised and HOG
   features; :mod:`.baselines` and :mod:`.realism` — the simple baselines and the realism
   check of simulated walks.
+- :mod:`.map_file` — :class:`PlaceMap`, the versioned saved-map file (C.4.1's maps);
+  :mod:`.localiser` — :func:`build_map` and the per-frame :class:`Localiser` (C.4.1's
+  map-building and localisation programs, ``cinav places map`` / ``localise``).
 - :mod:`.evaluate` — one entry point, :func:`evaluate_traversals` (and
   :func:`run_evaluation` / :func:`run_protocol` with an :class:`EvaluationConfig`), for
   every method on frame-aligned traversals and every protocol on a walk (what
@@ -53,6 +56,8 @@ from cinav.places.evaluate import (
 from cinav.places.features import FEATURES, get_feature
 from cinav.places.filters import sequence_filter, vote_filter
 from cinav.places.landmarks import LandmarkClassifier, landmark_positions, nearest_landmark
+from cinav.places.localiser import LocalisationStep, Localiser, build_map
+from cinav.places.map_file import PlaceMap
 from cinav.places.online import OnlineLandmarks
 from cinav.places.protocol_convex import (
     ConvexProtocolConfig,
@@ -82,9 +87,13 @@ __all__ = [
     "LHAMProtocolConfig",
     "LHAMProtocolResult",
     "LandmarkClassifier",
+    "LocalisationStep",
+    "Localiser",
     "OnlineLandmarks",
     "OnlineProtocolConfig",
     "OnlineProtocolResult",
+    "PlaceMap",
+    "build_map",
     "evaluate_traversals",
     "get_feature",
     "landmark_positions",

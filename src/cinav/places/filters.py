@@ -43,7 +43,13 @@ from scipy.ndimage import uniform_filter1d
 
 from cinav.errors import ConfigError, InputError
 
-__all__ = ["enhance_contrast", "sequence_filter", "sequence_scores", "vote_filter"]
+__all__ = [
+    "OnlineVoteFilter",
+    "enhance_contrast",
+    "sequence_filter",
+    "sequence_scores",
+    "vote_filter",
+]
 
 
 def vote_filter(recognitions: object, *, window: int = 3, max_jump: int | None = 2) -> np.ndarray:
@@ -76,15 +82,46 @@ def vote_filter(recognitions: object, *, window: int = 3, max_jump: int | None =
         raise ConfigError(f"vote_filter: window must be ≥ 1, got {window!r}")
     if max_jump is not None and max_jump < 0:
         raise ConfigError(f"vote_filter: max_jump must be ≥ 0 or None, got {max_jump!r}")
+    filt = OnlineVoteFilter(window=int(window), max_jump=max_jump)
     out = np.empty_like(r)
-    prev: int | None = None
     for t in range(r.size):
-        voters = [int(v) for v in r[max(0, t - window + 1) : t + 1]]
-        if len(voters) == window and len(set(voters)) == 1:
-            prev = voters[0]  # rule 1: unanimity relocalises
-            out[t] = prev
-            continue
+        out[t] = filt.step(int(r[t]))
+    return out
 
+
+class OnlineVoteFilter:
+    """The voting filter of :func:`vote_filter`, one recognition at a time (causal).
+
+    ``OnlineVoteFilter().step(r)`` returns the filtered recognition of the latest raw
+    recognition ``r``; fed a whole sequence it gives exactly :func:`vote_filter`'s output
+    (the same rules, module docstring). What the live localiser runs.
+
+    Examples
+    --------
+    >>> f = OnlineVoteFilter()
+    >>> [f.step(r) for r in [0, 0, 1, 0, 7, 1, 2]]
+    [0, 0, 0, 0, 0, 1, 2]
+    """
+
+    def __init__(self, *, window: int = 3, max_jump: int | None = 2) -> None:
+        if isinstance(window, bool) or int(window) < 1:
+            raise ConfigError(f"vote_filter: window must be ≥ 1, got {window!r}")
+        if max_jump is not None and max_jump < 0:
+            raise ConfigError(f"vote_filter: max_jump must be ≥ 0 or None, got {max_jump!r}")
+        self.window, self.max_jump = int(window), max_jump
+        self.reset()
+
+    def reset(self) -> None:
+        self._voters: list[int] = []
+        self._prev: int | None = None
+
+    def step(self, recognition: int) -> int:
+        window, max_jump, prev = self.window, self.max_jump, self._prev
+        self._voters = [*self._voters, int(recognition)][-window:]
+        voters = self._voters
+        if len(voters) == window and len(set(voters)) == 1:
+            self._prev = voters[0]  # rule 1: unanimity relocalises
+            return voters[0]
         best, best_key = None, None
         for age, v in enumerate(reversed(voters)):  # age 0 = the current recognition
             if prev is not None and max_jump is not None and abs(v - prev) > max_jump:
@@ -93,9 +130,9 @@ def vote_filter(recognitions: object, *, window: int = 3, max_jump: int | None =
             if best_key is None or key > best_key:
                 best, best_key = v, key
         if best is not None:
-            prev = best
-        out[t] = prev  # rule 4 keeps the previous output
-    return out
+            self._prev = best
+        assert self._prev is not None  # the first step always has an allowed voter
+        return self._prev  # rule 4 keeps the previous output
 
 
 def enhance_contrast(D: object, window: int = 10, eps: float = 1e-12) -> np.ndarray:

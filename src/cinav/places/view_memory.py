@@ -388,6 +388,79 @@ class DualLHAMMemory:
         self._stack = None
         return self.n_views_ - 1
 
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The stored pairs as plain arrays (what :mod:`cinav.places.map_file` saves).
+
+        ``x1``, ``x2``: uint64 (n_views, words) packed images as stored (after the spot
+        margin); ``n1``, ``n2``: int64 (n_views,) their numbers of ones; ``luminosity``:
+        float64 (n_views,); ``shape``: int64 (2,) the binary images' shape ((0, 0) when
+        empty). :meth:`from_arrays` gives back a memory with the same recalls, bit for bit.
+        """
+        if self.n_views_ == 0:
+            return {
+                "x1": np.zeros((0, 0), np.uint64),
+                "x2": np.zeros((0, 0), np.uint64),
+                "n1": np.zeros(0, np.int64),
+                "n2": np.zeros(0, np.int64),
+                "luminosity": np.zeros(0, np.float64),
+                "shape": np.zeros(2, np.int64),
+            }
+        S1, S2, n1, n2, lum = self._stacked()
+        return {
+            "x1": S1.copy(),
+            "x2": S2.copy(),
+            "n1": n1.copy(),
+            "n2": n2.copy(),
+            "luminosity": lum.copy(),
+            "shape": np.asarray(self.shape_, dtype=np.int64),
+        }
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray], **params: object) -> DualLHAMMemory:
+        """A memory holding the pairs of :meth:`to_arrays` (``params``: :meth:`get_params`).
+
+        Raises :class:`~cinav.errors.InputError` when the arrays do not fit together.
+        """
+        mem = cls(**params)  # type: ignore[arg-type]
+        x1, x2 = np.asarray(arrays["x1"]), np.asarray(arrays["x2"])
+        n1, n2 = np.asarray(arrays["n1"]), np.asarray(arrays["n2"])
+        lum = np.asarray(arrays["luminosity"])
+        shape = np.asarray(arrays["shape"])
+        n = len(x1)
+        if n == 0:
+            return mem
+        h, w = (int(v) for v in shape) if shape.shape == (2,) else (0, 0)
+        words = ((h * w + 7) // 8 + 7) // 8  # ceil(ceil(h·w / 8) / 8) uint64 words
+        if (
+            x1.dtype != np.uint64
+            or x2.dtype != np.uint64
+            or x1.ndim != 2
+            or x1.shape != x2.shape
+            or x1.shape[1] != words
+            or h < 1
+            or w < 1
+            or n1.shape != (n,)
+            or n2.shape != (n,)
+            or lum.shape != (n,)
+        ):
+            raise InputError(
+                f"DualLHAMMemory.from_arrays: packed views {x1.shape}/{x2.shape} "
+                f"({x1.dtype}), counts {n1.shape}/{n2.shape}, luminosity {lum.shape} and "
+                f"shape {shape.tolist()} do not fit together"
+            )
+        if not (
+            np.all((n1 >= 0) & (n1 <= h * w) & (n2 >= 0) & (n2 <= h * w))
+            and np.all(np.isfinite(lum))
+        ):
+            raise InputError("DualLHAMMemory.from_arrays: counts or luminosities out of range")
+        mem._x1 = list(x1.astype(np.uint64, copy=True))
+        mem._x2 = list(x2.astype(np.uint64, copy=True))
+        mem._n1 = [int(v) for v in n1]
+        mem._n2 = [int(v) for v in n2]
+        mem._lum = [float(v) for v in lum]
+        mem.shape_, mem._npix = (h, w), h * w
+        return mem
+
     def _stacked(self) -> tuple[np.ndarray, ...]:
         if self._stack is None:
             self._stack = (
