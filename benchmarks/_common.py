@@ -33,14 +33,21 @@ REPO = Path(__file__).resolve().parent.parent
 __all__ = [
     "REPO",
     "Timing",
+    "cpu_info",
     "fmt_bytes",
     "fmt_time",
     "goal",
+    "interleaved",
     "load_note",
     "machine_info",
     "make_parser",
+    "measure_peaks",
+    "peak_add_max",
+    "peak_disk_write",
     "peak_memory",
+    "peak_stream",
     "print_machine",
+    "print_peaks",
     "print_table",
     "time_call",
     "write_json",
@@ -184,15 +191,184 @@ def print_table(
         print(f"  {n}")
 
 
-def goal(name: str, measured: float, limit: float, unit: str = "s") -> dict[str, Any]:
-    """A goal ``measured ≤ limit`` with its PASS / MISS verdict."""
+def goal(
+    name: str, measured: float, limit: float, unit: str = "s", *, at_least: bool = False
+) -> dict[str, Any]:
+    """A goal ``measured ≤ limit`` (``measured ≥ limit`` with ``at_least``), PASS or MISS."""
+    ok = measured >= limit if at_least else measured <= limit
     return {
         "goal": name,
         "measured": measured,
         "limit": limit,
         "unit": unit,
-        "status": "PASS" if measured <= limit else "MISS",
+        "at_least": at_least,
+        "status": "PASS" if ok else "MISS",
     }
+
+
+def interleaved(fns: dict[str, Callable[[], Any]], rounds: int) -> dict[str, list[float]]:
+    """Times of each of ``fns`` over ``rounds`` rounds, one call of each per round.
+
+    On a shared machine the load changes within seconds; calling a kernel and its peak in turn
+    exposes both to the same load, so the ratio of their best times is steadier than either.
+    Every function is called once first (warm-up, compilation).
+    """
+    for fn in fns.values():
+        fn()
+    times: dict[str, list[float]] = {k: [] for k in fns}
+    for _ in range(max(1, rounds)):
+        for k, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            times[k].append(time.perf_counter() - t0)
+    return times
+
+
+# --- the machine's measured peaks -----------------------------------------------------------
+#
+# A kernel's time alone says little on a shared 2-core machine; the same machine's limit for the
+# same kind of work, measured in the same run, turns it into a fraction. The peaks are numba
+# loops with no numpy or BLAS in them, run on all of numba's threads:
+#
+# * add+max: ``acc = max(acc, s + b[j])`` over a vector that stays in L1, reduced in registers
+#   (LLVM keeps several vector accumulators) — the most add+max pairs per second the cores can
+#   do, the ceiling of the lattice products and of any max/min-plus kernel;
+# * stream: ``out[i] = max(a[i] + s, b[i])`` over arrays far larger than the caches — the
+#   memory bandwidth a streaming kernel (a renderer writing frames) can reach;
+# * disk: sequential writes of 4 MB blocks, then fsync — the ceiling of a dataset writer.
+
+try:
+    import numba as _numba
+
+    from cinav._numba import float_max_min as _float_max_min
+    from cinav._numba import njit as _njit
+
+    _pfmax, _ = _float_max_min()
+
+    @_njit(parallel=True, cache=True, fastmath=True)
+    def _add_max_registers(buf, reps):  # pragma: no cover - compiled
+        nt = buf.shape[0]
+        n = buf.shape[2]
+        total = 0.0
+        for t in _numba.prange(nt):
+            b = buf[t, 1]
+            s0 = buf[t, 0]
+            acc = b[0]
+            for r in range(reps):
+                s = s0[r % n]
+                for j in range(n):
+                    acc = _pfmax(acc, s + b[j])
+            total += acc
+        return total
+
+    @_njit(parallel=True, cache=True, fastmath=True)
+    def _add_max_stream(a, b, out, s):  # pragma: no cover - compiled
+        for i in _numba.prange(a.size):
+            out[i] = _pfmax(a[i] + s, b[i])
+
+    HAVE_PEAK = True
+except ImportError:  # pragma: no cover - numba is needed for the peaks
+    HAVE_PEAK = False
+
+_L1_VALUES = 1024  # 8 kB of float64: well inside L1
+
+
+def _best_of(fn: Callable[[], Any], tries: int) -> float:
+    fn()  # compile or load the cache, warm the data
+    best = math.inf
+    for _ in range(tries):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def peak_add_max(dtype: Any = np.float64, *, pairs: float = 230e6, tries: int = 5) -> dict:
+    """The machine's add+max throughput (pairs per second) for ``dtype``, all numba threads.
+
+    ``pairs`` sets the work of one try (the lattice product 1000×230·230×1000 is 230 M pairs);
+    the best of ``tries`` counts. Returns ``{"dtype", "pairs_per_s", "threads", "s_for_pairs"}``
+    (``s_for_pairs``: the time ``pairs`` take at this peak), or ``{}`` without numba.
+    """
+    if not HAVE_PEAK:
+        return {}
+    dt = np.dtype(dtype)
+    threads = _numba.get_num_threads()
+    buf = np.random.default_rng(0).normal(size=(threads, 2, _L1_VALUES)).astype(dt)
+    reps = max(1, int(pairs // (threads * _L1_VALUES)))
+    best = _best_of(lambda: _add_max_registers(buf, reps), tries)
+    rate = threads * reps * _L1_VALUES / best
+    return {"dtype": dt.name, "pairs_per_s": rate, "threads": threads, "s_for_pairs": pairs / rate}
+
+
+def peak_stream(nbytes: int = 64 * 2**20, *, tries: int = 5) -> dict:
+    """Memory bandwidth (bytes per second read + written) of an add+max over 3 big arrays."""
+    if not HAVE_PEAK:
+        return {}
+    n = nbytes // 8
+    a = np.ones(n)
+    b = np.zeros(n)
+    out = np.empty(n)
+    best = _best_of(lambda: _add_max_stream(a, b, out, 0.5), tries)
+    return {"bytes_per_s": 3 * n * 8 / best, "array_bytes": n * 8}
+
+
+def peak_disk_write(folder: Path | str | None = None, nbytes: int = 256 * 2**20) -> dict:
+    """Sequential write speed (bytes per second, fsync included) in ``folder`` (a temp dir)."""
+    import tempfile
+
+    block = np.random.default_rng(0).integers(0, 256, 4 * 2**20, dtype=np.uint8).tobytes()
+    count = max(1, nbytes // len(block))
+    with tempfile.TemporaryDirectory(dir=folder, prefix="cinav-disk-peak-") as tmp:
+        path = Path(tmp) / "peak.bin"
+        t0 = time.perf_counter()
+        with open(path, "wb") as fh:
+            for _ in range(count):
+                fh.write(block)
+            fh.flush()
+            os.fsync(fh.fileno())
+        elapsed = time.perf_counter() - t0
+    return {"bytes_per_s": count * len(block) / elapsed, "bytes": count * len(block)}
+
+
+def measure_peaks(
+    kinds: Sequence[str], *, quick: bool = False, disk_folder: Path | str | None = None
+) -> dict[str, Any]:
+    """The peaks named in ``kinds`` (``"add_max64"``, ``"add_max32"``, ``"stream"``, ``"disk"``)."""
+    tries = 3 if quick else 7
+    out: dict[str, Any] = {}
+    for kind in kinds:
+        if kind == "add_max64":
+            out[kind] = peak_add_max(np.float64, tries=tries)
+        elif kind == "add_max32":
+            out[kind] = peak_add_max(np.float32, tries=tries)
+        elif kind == "stream":
+            out[kind] = peak_stream(tries=tries)
+        elif kind == "disk":
+            out[kind] = peak_disk_write(disk_folder, (64 if quick else 256) * 2**20)
+        else:
+            raise ValueError(f"unknown peak kind {kind!r}")
+    return out
+
+
+def print_peaks(peaks: dict[str, Any]) -> None:
+    """One line per measured peak."""
+    for kind, p in peaks.items():
+        if not p:
+            print(f"machine peak {kind}: not measured (needs numba)")
+        elif kind.startswith("add_max"):
+            print(
+                f"machine peak {kind}: {p['pairs_per_s'] / 1e9:.1f} G add+max/s "
+                f"({p['dtype']}, {p['threads']} threads; "
+                f"230 M pairs in {fmt_time(p['s_for_pairs'])})"
+            )
+        elif kind == "stream":
+            print(f"machine peak stream: {p['bytes_per_s'] / 1e9:.1f} GB/s (read + write)")
+        elif kind == "disk":
+            print(
+                f"machine peak disk: {p['bytes_per_s'] / 1e6:.0f} MB/s sequential write "
+                f"({fmt_bytes(p['bytes'])}, fsync)"
+            )
 
 
 # --- machine and results ------------------------------------------------------------------
@@ -248,6 +424,7 @@ def machine_info() -> dict[str, Any]:
     except AttributeError:  # not on Linux
         usable = os.cpu_count()
     info: dict[str, Any] = {
+        **cpu_info(),
         "platform": platform.platform(),
         "machine": platform.machine(),
         "processor": platform.processor() or None,
@@ -273,6 +450,27 @@ def machine_info() -> dict[str, Any]:
     return info
 
 
+def cpu_info() -> dict[str, Any]:
+    """CPU model and flags (``/proc/cpuinfo`` on Linux), and the SIMD sets among the flags."""
+    model: str | None = platform.processor() or None
+    flags: list[str] = []
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                key, _, value = line.partition(":")
+                key = key.strip()
+                if key == "model name" and model in (None, "", platform.machine()):
+                    model = value.strip()
+                elif key == "flags" and not flags:
+                    flags = value.split()
+                if model and flags and key == "":
+                    break
+    except OSError:  # not Linux
+        pass
+    simd = [f for f in ("sse4_2", "avx", "avx2", "fma", "avx512f", "avx512vl") if f in flags]
+    return {"cpu_model": model, "cpu_simd": simd, "cpu_flags": flags}
+
+
 def print_machine(info: dict[str, Any]) -> None:
     git = info.get("git") or {}
     commit = (git.get("commit") or "?")[:10] + (" (dirty)" if git.get("dirty") else "")
@@ -280,6 +478,7 @@ def print_machine(info: dict[str, Any]) -> None:
         f"machine: {info['platform']}, {info['cpus_usable']}/{info['cpu_count']} CPUs usable, "
         f"numba threads {info.get('numba_threads')}"
     )
+    print(f"cpu: {info.get('cpu_model')}, SIMD {' '.join(info.get('cpu_simd') or []) or '—'}")
     print(
         f"python {info['python']}, numpy {info['numpy']}, scipy {info['scipy']}, "
         f"numba {info['numba']}, scikit-learn {info['sklearn']}; cinav {info['cinav']} "

@@ -4,7 +4,9 @@ Each measurement is compared with a peer measured in the same run (STYLE.md habi
 
 * ``max_product`` / ``min_product`` 1000×230 ⊞ 230×1000, numba kernel vs the pure-numpy twin,
   plus the peak memory of the twin (tracemalloc) and the cold numba compilation time (in a
-  subprocess with an empty numba cache);
+  subprocess with an empty numba cache); the kernel is also timed in turn with the machine's
+  add+max peak (``_common.peak_add_max``, the same 230 M pairs in registers, both cores), and
+  its fraction of that peak is a goal;
 * ``EIHA`` on a 1000×230 linear mixture (8 endmembers, Dirichlet(0.3) abundances, noise) at
   α = 2, 3 and the default, ``recall="interval"`` vs the literal ``recall="memory"``;
 * ``OnlineEIHA`` on a 1000-step smooth random walk in 100-d, one ``fit`` vs 1000 single-sample
@@ -33,10 +35,13 @@ from _common import (
     fmt_bytes,
     fmt_time,
     goal,
+    interleaved,
     load_note,
     machine_info,
+    peak_add_max,
     peak_memory,
     print_machine,
+    print_peaks,
     print_table,
     standard_main,
     time_call,
@@ -62,7 +67,8 @@ N_STARTS = 5  # random first endmembers for the EIHA count spread
 EIHA_ALPHAS = tuple(sorted({2.0, 3.0, 5.0, EIHA().alpha}))
 
 GOAL_EIHA_S = 0.100
-GOAL_MAX_PRODUCT_S = 0.050
+GOAL_MAX_PRODUCT_S = 0.015
+GOAL_PEAK_FRACTION = 0.5  # of the measured add+max peak, both cores
 GOAL_PEAK_BYTES = 200e6
 
 
@@ -139,6 +145,8 @@ def bench_products(rng: np.random.Generator, repeats: int) -> tuple[list[dict], 
         ("min_product", "float64", "numpy", lambda: min_product(A, B, backend="numpy")),
         ("max_product", "float32", "numba", lambda: max_product(A32, B32, backend="numba")),
         ("max_product", "float32", "numpy", lambda: max_product(A32, B32, backend="numpy")),
+        ("min_product", "float32", "numba", lambda: min_product(A32, B32, backend="numba")),
+        ("min_product", "float32", "numpy", lambda: min_product(A32, B32, backend="numpy")),
     )
     results = {}
     for fname, dtype, backend, fn in cases:
@@ -146,7 +154,12 @@ def bench_products(rng: np.random.Generator, repeats: int) -> tuple[list[dict], 
         results[(fname, dtype, backend)] = out
         recs.append(_record(fname, f"{dtype} {case}", backend, timing, dtype=dtype))
     # the twins must agree, or the ratio means nothing
-    for fname, dtype in (("max_product", "float64"), ("min_product", "float64")):
+    for fname, dtype in (
+        ("max_product", "float64"),
+        ("min_product", "float64"),
+        ("max_product", "float32"),
+        ("min_product", "float32"),
+    ):
         diff = float(
             np.abs(results[(fname, dtype, "numba")] - results[(fname, dtype, "numpy")]).max()
         )
@@ -158,7 +171,7 @@ def bench_products(rng: np.random.Generator, repeats: int) -> tuple[list[dict], 
         - results[("max_product", "float64", "numba")]
     ).max()
     for r in recs:
-        if r["dtype"] == "float32":
+        if r["dtype"] == "float32" and r["group"] == "max_product":
             r["max_abs_diff_vs_float64"] = float(diff32)
 
     peak_numpy, _ = peak_memory(lambda: max_product(A, B, backend="numpy"))
@@ -172,7 +185,76 @@ def bench_products(rng: np.random.Generator, repeats: int) -> tuple[list[dict], 
     return recs, memory
 
 
+def bench_roofline(rng: np.random.Generator, rounds: int) -> list[dict]:
+    """The numba kernel timed in turn with the add+max peak on the same 230 M pairs."""
+    m, k, n = N_SAMPLES, N_FEATURES, N_SAMPLES
+    A = rng.normal(size=(m, k))
+    B = rng.normal(size=(k, n))
+    out = []
+    for dtype in (np.float64, np.float32):
+        a, b = A.astype(dtype), B.astype(dtype)
+        peaks: list[float] = []  # one per call: the warm-up, then one per round
+
+        def peak(dtype=dtype, peaks=peaks) -> None:
+            peaks.append(peak_add_max(dtype, pairs=m * k * n, tries=1)["pairs_per_s"])
+
+        fns = {
+            "peak": peak,
+            "max_product": lambda a=a, b=b: max_product(a, b, backend="numba"),
+            "min_product": lambda a=a, b=b: min_product(a, b, backend="numba"),
+        }
+        times = interleaved(fns, rounds)
+        best_peak = max(peaks)
+        for name in ("max_product", "min_product"):
+            best = min(times[name])
+            rate = m * k * n / best
+            ratios = [(m * k * n / t) / p for t, p in zip(times[name], peaks[1:], strict=True)]
+            out.append(
+                {
+                    "group": name,
+                    "dtype": np.dtype(dtype).name,
+                    "best_s": best,
+                    "median_s": float(np.median(times[name])),
+                    "pairs_per_s": rate,
+                    "peak_pairs_per_s": best_peak,
+                    "peak_s_for_pairs": m * k * n / best_peak,
+                    "fraction_of_peak": rate / best_peak,
+                    "median_round_fraction": float(np.median(ratios)),
+                    "rounds": len(times[name]),
+                }
+            )
+    return out
+
+
+def print_roofline(recs: list[dict]) -> None:
+    rows = [
+        [
+            r["group"],
+            r["dtype"],
+            fmt_time(r["best_s"]),
+            fmt_time(r["median_s"]),
+            f"{r['pairs_per_s'] / 1e9:.1f} G/s",
+            f"{r['peak_pairs_per_s'] / 1e9:.1f} G/s ({fmt_time(r['peak_s_for_pairs'])})",
+            f"{100 * r['fraction_of_peak']:.0f} %",
+            f"{100 * r['median_round_fraction']:.0f} %",
+        ]
+        for r in recs
+    ]
+    print_table(
+        "Products against the machine's add+max peak (230 M pairs, numba, both cores)",
+        ["product", "dtype", "best", "median", "add+max", "peak (time)", "best/peak", "median"],
+        rows,
+        align="llrrrrrr",
+        notes=[
+            "peak: acc = max(acc, s + b[j]) on an L1-resident vector, in registers, all threads;",
+            "kernel and peak are called in turn, so both see the same load; 'median' is the",
+            "median over rounds of (kernel rate / peak rate of the same round)",
+        ],
+    )
+
+
 def print_products(recs: list[dict], memory: dict, cold: dict[str, float] | None) -> None:
+    d32 = "max_abs_diff_vs_float64"
     by = {(r["group"], r["dtype"], r["impl"]): r for r in recs}
     rows = []
     for r in recs:
@@ -203,7 +285,7 @@ def print_products(recs: list[dict], memory: dict, cold: dict[str, float] | None
             if r["impl"] == "numba" and "max_abs_diff_numba_numpy" in r
         )
         + "; float32 vs float64 max |Δ|: "
-        + f"{next(r['max_abs_diff_vs_float64'] for r in recs if r['dtype'] == 'float32'):.1e}",
+        + f"{next(r[d32] for r in recs if d32 in r):.1e}",
         "first call = warm-up call in this process (numba: loads its on-disk cache or compiles)",
     ]
     if cold:
@@ -524,9 +606,16 @@ def run(quick: bool, seed: int) -> dict[str, Any]:
     print(f"mode: {'quick' if quick else 'full'}, seed {seed}, up to {repeats} repeats per case")
 
     rng = np.random.default_rng(seed)
+    peaks = {
+        "add_max64": peak_add_max(np.float64, tries=3 if quick else 7),
+        "add_max32": peak_add_max(np.float32, tries=3 if quick else 7),
+    }
+    print_peaks(peaks)
     products, memory = bench_products(rng, repeats)
     cold = cold_compile_times()
     print_products(products, memory, cold)
+    roofline = bench_roofline(np.random.default_rng(seed + 5), 5 if quick else 15)
+    print_roofline(roofline)
     eiha = bench_eiha(np.random.default_rng(seed + 1), seed, repeats, budget)
     print_eiha(eiha)
     online = bench_online(np.random.default_rng(seed + 2), repeats, budget)
@@ -541,6 +630,7 @@ def run(quick: bool, seed: int) -> dict[str, Any]:
         if r["group"] == "max_product" and r["dtype"] == "float64" and r["impl"] == "numba"
     )
     e3 = next(r for r in eiha if r["alpha"] == 3.0 and r["recall"] == "interval")
+    roof = next(r for r in roofline if r["group"] == "max_product" and r["dtype"] == "float64")
     goals = [
         goal("EIHA (α=3, interval) on 1000×230", e3["median_s"], GOAL_EIHA_S),
         goal(
@@ -548,12 +638,23 @@ def run(quick: bool, seed: int) -> dict[str, Any]:
             mp["median_s"],
             GOAL_MAX_PRODUCT_S,
         ),
+        goal(
+            "max_product float64, fraction of the add+max peak",
+            roof["fraction_of_peak"],
+            GOAL_PEAK_FRACTION,
+            "fraction",
+            at_least=True,
+        ),
         goal("numpy twin peak memory", memory["numpy_twin_peak_bytes"], GOAL_PEAK_BYTES, "B"),
     ]
     rows = []
     for g in goals:
-        show = fmt_bytes if g["unit"] == "B" else fmt_time
-        rows.append([g["goal"], show(g["measured"]), "≤ " + show(g["limit"]), g["status"]])
+        if g["unit"] == "fraction":
+            shown = f"{100 * g['measured']:.0f} %", f"≥ {100 * g['limit']:.0f} %"
+        else:
+            show = fmt_bytes if g["unit"] == "B" else fmt_time
+            shown = show(g["measured"]), "≤ " + show(g["limit"])
+        rows.append([g["goal"], *shown, g["status"]])
     print_table("Goals", ["goal", "measured", "limit", "status"], rows, align="lrrr")
     elapsed = time.perf_counter() - t0
     load = load_note(info["load_average_at_start"])
@@ -563,7 +664,9 @@ def run(quick: bool, seed: int) -> dict[str, Any]:
         "quick": quick,
         "seed": seed,
         "machine": info,
+        "machine_peaks": peaks,
         "products": products,
+        "products_vs_peak": roofline,
         "product_memory": memory,
         "numba_cold_compile_s": cold,
         "eiha": eiha,

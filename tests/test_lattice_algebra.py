@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from cinav import CinavError, InputError
+from cinav import CinavError, ConfigError, InputError
 from cinav.lattice import _kernels, lattice_memories, max_product, min_product
 
 A3 = np.array([[0.0, 1.0, 2.0], [3.0, -1.0, 0.0], [-2.0, 4.0, 1.0]])
@@ -242,3 +242,41 @@ def test_bad_memories_raise():
 def test_bad_backend():
     with pytest.raises(CinavError, match="backend"):
         max_product(A3, B3, backend="cuda")
+
+
+@numba_only
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_tiled_kernel_matches_twin_across_tiles(monkeypatch, dtype):
+    # a tiny L2 budget makes many column tiles, with odd rows, odd columns and ragged tiles
+    monkeypatch.setattr(_kernels, "L2_TILE_BYTES", 700)
+    rng = np.random.default_rng(11)
+    a = rng.normal(size=(7, 31)).astype(dtype)
+    b = rng.normal(size=(31, 45)).astype(dtype)
+    assert _kernels.column_tile(45, 31, np.dtype(dtype).itemsize, 2) < 45
+    for fn in (max_product, min_product):
+        np.testing.assert_array_equal(fn(a, b, backend="numba"), fn(a, b, backend="numpy"))
+
+
+def test_column_tiles_fit_l2_and_share_out_evenly():
+    # 1000 columns of 230 float64 (1.8 MB) in 192 kB tiles: 10 needed, 10 is a multiple of 2
+    tile = _kernels.column_tile(1000, 230, 8, 2)
+    assert tile % 2 == 0
+    assert tile * 230 * 8 <= _kernels.L2_TILE_BYTES
+    assert -(-1000 // tile) % 2 == 0
+    # a product smaller than one tile is still cut in one chunk per thread
+    assert _kernels.column_tile(40, 5, 8, 4) == 10
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_float32_precision_on_request(backend):
+    rng = np.random.default_rng(5)
+    a, b = rng.normal(size=(30, 12)), rng.normal(size=(12, 20))
+    got = max_product(a, b, backend=backend, dtype="float32")
+    assert got.dtype == np.float32
+    ref = max_product(a.astype(np.float32), b.astype(np.float32), backend="numpy")
+    np.testing.assert_array_equal(got, ref)
+    assert min_product(a, b, dtype="float64").dtype == np.float64
+    with pytest.raises(ConfigError):
+        max_product(a, b, dtype="float16")  # type: ignore[arg-type]
+    with pytest.raises(InputError):
+        max_product(np.full((2, 2), 1e300), np.ones((2, 2)), dtype="float32")

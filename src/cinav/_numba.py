@@ -14,7 +14,7 @@ import warnings
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["njit"]
+__all__ = ["float_max_min", "njit"]
 
 _warned = False
 
@@ -45,3 +45,43 @@ def _warn_once(reason: str) -> None:
             RuntimeWarning,
             stacklevel=3,
         )
+
+
+_minmax: tuple[Any, Any] | None = None
+
+
+def float_max_min() -> tuple[Any, Any]:
+    """numba intrinsics ``fmax(x, y)`` / ``fmin(x, y)`` lowered to ``llvm.maxnum`` / ``minnum``.
+
+    For two floats of the same type they return the larger / smaller, like ``max`` / ``min``.
+    numba lowers the builtin ``max(row[j], s)`` to a compare and branch; when the result is
+    stored back into ``row[j]`` LLVM turns the loop into a masked store (``vmaskmovpd``),
+    which is microcoded on AMD Zen and made the lattice products three times slower than
+    ``vmaxpd``. The intrinsics vectorise to ``vmaxpd`` / ``vminpd`` (``vmaxps`` in single
+    precision). With NaN operands their result differs from numpy's, so callers must reject
+    NaN first, as every cinav entry point does.
+    """
+    global _minmax
+    if _minmax is None:
+        from llvmlite import ir
+        from numba import types
+        from numba.extending import intrinsic
+
+        def make(name: str) -> Any:
+            def impl(typingctx: Any, x: Any, y: Any) -> Any:
+                if not (isinstance(x, types.Float) and x == y):
+                    return None
+
+                def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+                    lty = context.get_value_type(signature.return_type)
+                    fnty = ir.FunctionType(lty, [lty, lty])
+                    fn = builder.module.declare_intrinsic(f"llvm.{name}", [lty], fnty)
+                    return builder.call(fn, args)
+
+                return x(x, y), codegen
+
+            impl.__name__ = f"f{name[:3]}"
+            return intrinsic(impl)
+
+        _minmax = (make("maxnum"), make("minnum"))
+    return _minmax

@@ -18,7 +18,7 @@ except ImportError:  # pragma: no cover - exercised when the extra is absent
     numba = None  # type: ignore[assignment]
     HAVE_NUMBA = False
 
-__all__ = ["HAVE_NUMBA", "matmat_numba", "matmat_numpy", "matvec_numpy"]
+__all__ = ["HAVE_NUMBA", "column_tile", "matmat_numba", "matmat_numpy", "matvec_numpy"]
 
 #: temporary memory (bytes) the numpy twin may use per block, on top of the output
 BLOCK_BYTES = 32 * 2**20
@@ -60,48 +60,146 @@ def matvec_numpy(a: np.ndarray, x: np.ndarray, mode: str) -> np.ndarray:
     return out
 
 
+#: bytes of B's columns (rows of Bᵀ) one core keeps in its L2 cache while it sweeps A
+L2_TILE_BYTES = 192 * 2**10
+
+
 if HAVE_NUMBA:
-    # fastmath lets LLVM vectorise the max/min; it is safe because every public entry point
-    # rejects NaN and infinity before calling these kernels.
+    from cinav._numba import float_max_min
+
+    _fmax, _fmin = float_max_min()
+
+    # The kernels take Bᵀ, so that each output c_ij is a reduction over k of two contiguous
+    # rows, which LLVM vectorises with several accumulators held in registers; a 2×2 block of
+    # outputs shares every load twice, so the inner loop does 4 add+max per 4 loads and runs
+    # at the add/max throughput rather than at the load/store limit of the row-update loop.
+    # Columns are tiled so that one tile of Bᵀ stays in one core's L2 while it sweeps all of
+    # A, and the tiles are the chunks of the prange (both cores). fastmath lets LLVM reorder
+    # the reduction; max and min are exact, so any order gives the numpy twin's numbers. It
+    # is safe because every public entry point rejects NaN and infinity first.
 
     @njit(parallel=True, cache=True, fastmath=True)
-    def _matmat_max(a, b, out):  # pragma: no cover - compiled
+    def _matmat_max(a, bt, out, tile):  # pragma: no cover - compiled
         m, kdim = a.shape
-        n = b.shape[1]
-        for i in numba.prange(m):
-            row = out[i]
-            ai0 = a[i, 0]
-            for j in range(n):
-                row[j] = ai0 + b[0, j]
-            for k in range(1, kdim):
-                aik = a[i, k]
-                bk = b[k]
-                for j in range(n):
-                    row[j] = max(row[j], aik + bk[j])
+        n = bt.shape[0]
+        m2 = m - m % 2
+        for t in numba.prange((n + tile - 1) // tile):
+            j0 = t * tile
+            j1 = min(n, j0 + tile)
+            j2 = j0 + (j1 - j0) // 2 * 2
+            for i in range(0, m2, 2):
+                a0 = a[i]
+                a1 = a[i + 1]
+                for j in range(j0, j2, 2):
+                    b0 = bt[j]
+                    b1 = bt[j + 1]
+                    c00 = a0[0] + b0[0]
+                    c01 = a0[0] + b1[0]
+                    c10 = a1[0] + b0[0]
+                    c11 = a1[0] + b1[0]
+                    for k in range(1, kdim):
+                        x0 = a0[k]
+                        x1 = a1[k]
+                        y0 = b0[k]
+                        y1 = b1[k]
+                        c00 = _fmax(c00, x0 + y0)
+                        c01 = _fmax(c01, x0 + y1)
+                        c10 = _fmax(c10, x1 + y0)
+                        c11 = _fmax(c11, x1 + y1)
+                    out[i, j] = c00
+                    out[i, j + 1] = c01
+                    out[i + 1, j] = c10
+                    out[i + 1, j + 1] = c11
+                for j in range(j2, j1):
+                    b0 = bt[j]
+                    c00 = a0[0] + b0[0]
+                    c10 = a1[0] + b0[0]
+                    for k in range(1, kdim):
+                        c00 = _fmax(c00, a0[k] + b0[k])
+                        c10 = _fmax(c10, a1[k] + b0[k])
+                    out[i, j] = c00
+                    out[i + 1, j] = c10
+            for i in range(m2, m):
+                a0 = a[i]
+                for j in range(j0, j1):
+                    b0 = bt[j]
+                    c00 = a0[0] + b0[0]
+                    for k in range(1, kdim):
+                        c00 = _fmax(c00, a0[k] + b0[k])
+                    out[i, j] = c00
 
     @njit(parallel=True, cache=True, fastmath=True)
-    def _matmat_min(a, b, out):  # pragma: no cover - compiled
+    def _matmat_min(a, bt, out, tile):  # pragma: no cover - compiled
         m, kdim = a.shape
-        n = b.shape[1]
-        for i in numba.prange(m):
-            row = out[i]
-            ai0 = a[i, 0]
-            for j in range(n):
-                row[j] = ai0 + b[0, j]
-            for k in range(1, kdim):
-                aik = a[i, k]
-                bk = b[k]
-                for j in range(n):
-                    row[j] = min(row[j], aik + bk[j])
+        n = bt.shape[0]
+        m2 = m - m % 2
+        for t in numba.prange((n + tile - 1) // tile):
+            j0 = t * tile
+            j1 = min(n, j0 + tile)
+            j2 = j0 + (j1 - j0) // 2 * 2
+            for i in range(0, m2, 2):
+                a0 = a[i]
+                a1 = a[i + 1]
+                for j in range(j0, j2, 2):
+                    b0 = bt[j]
+                    b1 = bt[j + 1]
+                    c00 = a0[0] + b0[0]
+                    c01 = a0[0] + b1[0]
+                    c10 = a1[0] + b0[0]
+                    c11 = a1[0] + b1[0]
+                    for k in range(1, kdim):
+                        x0 = a0[k]
+                        x1 = a1[k]
+                        y0 = b0[k]
+                        y1 = b1[k]
+                        c00 = _fmin(c00, x0 + y0)
+                        c01 = _fmin(c01, x0 + y1)
+                        c10 = _fmin(c10, x1 + y0)
+                        c11 = _fmin(c11, x1 + y1)
+                    out[i, j] = c00
+                    out[i, j + 1] = c01
+                    out[i + 1, j] = c10
+                    out[i + 1, j + 1] = c11
+                for j in range(j2, j1):
+                    b0 = bt[j]
+                    c00 = a0[0] + b0[0]
+                    c10 = a1[0] + b0[0]
+                    for k in range(1, kdim):
+                        c00 = _fmin(c00, a0[k] + b0[k])
+                        c10 = _fmin(c10, a1[k] + b0[k])
+                    out[i, j] = c00
+                    out[i + 1, j] = c10
+            for i in range(m2, m):
+                a0 = a[i]
+                for j in range(j0, j1):
+                    b0 = bt[j]
+                    c00 = a0[0] + b0[0]
+                    for k in range(1, kdim):
+                        c00 = _fmin(c00, a0[k] + b0[k])
+                    out[i, j] = c00
+
+
+def column_tile(n: int, kdim: int, itemsize: int, threads: int) -> int:
+    """Width (even) of the column tiles of the compiled kernels.
+
+    A tile of Bᵀ (``tile × kdim`` values) fits :data:`L2_TILE_BYTES`, and the number of tiles
+    is a multiple of ``threads`` so that both cores get the same share.
+    """
+    fit = max(2, L2_TILE_BYTES // max(1, kdim * itemsize))
+    tiles = -(-n // fit)
+    tiles = max(threads, -(-tiles // threads) * threads)
+    tile = -(-n // tiles)
+    return tile + tile % 2
 
 
 def matmat_numba(a: np.ndarray, b: np.ndarray, mode: str) -> np.ndarray:
-    """The compiled twin of :func:`matmat_numpy` (requires numba)."""
+    """The compiled twin of :func:`matmat_numpy` (requires numba); ``a``, ``b`` non-empty."""
     if not HAVE_NUMBA:  # pragma: no cover - guarded by the caller
         raise RuntimeError("numba is not installed")
     dtype = np.result_type(a, b)
     a = np.ascontiguousarray(a, dtype=dtype)
-    b = np.ascontiguousarray(b, dtype=dtype)
-    out = np.empty((a.shape[0], b.shape[1]), dtype=dtype)
-    (_matmat_max if mode == "max" else _matmat_min)(a, b, out)
+    bt = np.ascontiguousarray(b.T, dtype=dtype)
+    out = np.empty((a.shape[0], bt.shape[0]), dtype=dtype)
+    tile = column_tile(bt.shape[0], a.shape[1], dtype.itemsize, numba.get_num_threads())
+    (_matmat_max if mode == "max" else _matmat_min)(a, bt, out, tile)
     return out

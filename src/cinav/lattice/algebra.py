@@ -16,15 +16,29 @@ from cinav.lattice import _kernels
 __all__ = ["lattice_memories", "max_product", "min_product"]
 
 Backend = Literal["auto", "numpy", "numba"]
+Precision = Literal["float32", "float64"] | None
 
 # below this many inner additions the compiled kernel's call overhead is not worth it
 _NUMBA_MIN_WORK = 200_000
 
 
-def _product(a: object, b: object, mode: str, backend: Backend) -> np.ndarray:
+def _product(
+    a: object, b: object, mode: str, backend: Backend, dtype: Precision = None
+) -> np.ndarray:
     name = "max_product" if mode == "max" else "min_product"
+    if dtype not in (None, "float32", "float64"):
+        raise ConfigError(f"{name}: dtype must be None, 'float32' or 'float64', got {dtype!r}")
     A = as_real_array(f"{name}: A", a, 2)
     B = as_real_array(f"{name}: B", b, (1, 2))
+    if dtype is not None:
+        # the check ran on the caller's values; a float64 beyond float32's range would
+        # round to infinity, which the kernels must never see
+        if dtype == "float32" and max(np.abs(A).max(initial=0), np.abs(B).max(initial=0)) > (
+            np.finfo(np.float32).max
+        ):
+            raise InputError(f"{name}: values exceed float32's range; use dtype='float64'")
+        A = A.astype(dtype, copy=False)
+        B = B.astype(dtype, copy=False)
     if A.shape[1] != B.shape[0]:
         raise InputError(
             f"{name}: inner dimensions differ: A has shape {A.shape}, B has shape {B.shape} "
@@ -47,7 +61,9 @@ def _product(a: object, b: object, mode: str, backend: Backend) -> np.ndarray:
     return _kernels.matmat_numpy(A, B, mode)
 
 
-def max_product(a: object, b: object, *, backend: Backend = "auto") -> np.ndarray:
+def max_product(
+    a: object, b: object, *, backend: Backend = "auto", dtype: Precision = None
+) -> np.ndarray:
     r"""Max product ``C = A ⊞ B`` with ``c_ij = max_k (a_ik + b_kj)``.
 
     Parameters
@@ -58,17 +74,23 @@ def max_product(a: object, b: object, *, backend: Backend = "auto") -> np.ndarra
     backend : {"auto", "numpy", "numba"}
         ``"auto"`` uses the compiled kernel when numba is installed and the product is large
         enough to pay for the call, the pure-numpy twin otherwise.
+    dtype : {None, "float32", "float64"}
+        The precision of the sums. ``None`` keeps the inputs' (``float32`` when both are
+        ``float32``, ``float64`` otherwise). ``"float32"``, where the caller accepts inputs
+        rounded to single precision, runs 8 AVX2 lanes instead of 4 and moves half the bytes.
 
     Returns
     -------
     ndarray, shape (m, n) or (m,)
-        ``float32`` when both inputs are ``float32``, ``float64`` otherwise.
+        Of ``dtype``, or as described there when it is ``None``.
 
     Notes
     -----
     Thesis eq. A.2. The numpy twin loops over ``k`` with in-place updates, so that its
     temporaries never exceed one output-sized block: a 1000×230 ⊞ 230×1000 product allocates
-    about 16 MB instead of the 1.8 GB of a broadcast.
+    about 16 MB instead of the 1.8 GB of a broadcast. The compiled kernel works on ``Bᵀ`` in
+    2×2 register blocks and L2-sized column tiles shared out over the cores; max and min are
+    exact, so both give the same numbers.
 
     Examples
     --------
@@ -77,13 +99,16 @@ def max_product(a: object, b: object, *, backend: Backend = "auto") -> np.ndarra
     array([[1., 4.],
            [3., 2.]])
     """
-    return _product(a, b, "max", backend)
+    return _product(a, b, "max", backend, dtype)
 
 
-def min_product(a: object, b: object, *, backend: Backend = "auto") -> np.ndarray:
+def min_product(
+    a: object, b: object, *, backend: Backend = "auto", dtype: Precision = None
+) -> np.ndarray:
     r"""Min product ``C = A ⊟ B`` with ``c_ij = min_k (a_ik + b_kj)``.
 
-    Parameters, returns and memory behaviour as :func:`max_product` (thesis eq. A.3).
+    Parameters, returns, precision and memory behaviour as :func:`max_product` (thesis eq.
+    A.3).
 
     Examples
     --------
@@ -92,7 +117,7 @@ def min_product(a: object, b: object, *, backend: Backend = "auto") -> np.ndarra
     array([[ 1.,  0.],
            [-1.,  2.]])
     """
-    return _product(a, b, "min", backend)
+    return _product(a, b, "min", backend, dtype)
 
 
 def lattice_memories(
