@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-__all__ = ["hose_app", "register", "simulate"]
+__all__ = ["hose_app", "register", "replay", "simulate", "station"]
 
 hose_app = typer.Typer(
     name="hose",
@@ -131,6 +131,136 @@ def _check_out(out: Path, config_file: Path | None, video: bool) -> None:
     if out.is_dir():  # a new folder holds no input and no folder of those names
         for name in names:
             check_output(out / name, option="--out", inputs=inputs)
+
+
+_STATION_HINT = "install the station's web stack: pip install 'cinav[station]'"
+
+
+def _station_modules():
+    """The station package and its FastAPI front, or a one-line error naming the extra."""
+    from cinav.errors import ConfigError
+
+    try:
+        from cinav.hose.station import app as station_app
+        from cinav.hose.station import core
+    except ImportError as exc:
+        raise ConfigError(f"cinav hose station needs FastAPI, uvicorn and pydantic ({exc}); "
+                          f"{_STATION_HINT}") from None  # fmt: skip
+    return core, station_app
+
+
+def _token(host: str, token: str | None) -> str | None:
+    """A token for a non-loopback ``--host`` (printed with the address); None on loopback."""
+    import ipaddress
+    import secrets
+
+    try:
+        loopback = ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        loopback = host == "localhost"
+    if loopback:
+        return token
+    return token or secrets.token_urlsafe(24)
+
+
+@hose_app.command("station")
+def station(
+    sim: Annotated[
+        bool, typer.Option("--sim", help="Run on the simulator with its rendered camera.")
+    ] = False,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the simulator (--sim).")] = 0,
+    camera: Annotated[
+        str | None,
+        typer.Option(
+            "--camera",
+            help="Real global camera: a device index (0), a URL or a video file (OpenCV).",
+        ),
+    ] = None,
+    serial: Annotated[
+        str | None,
+        typer.Option("--serial", help="The radio's serial port (/dev/ttyUSB0, COM3) or loop://."),
+    ] = None,
+    host: Annotated[
+        str, typer.Option("--host", help="Address to listen on; other than loopback needs a token.")
+    ] = "127.0.0.1",
+    port: Annotated[int, typer.Option("--port", help="Port to listen on.")] = 8765,
+    token: Annotated[
+        str | None,
+        typer.Option("--token", help="Token to require (default: random off loopback)."),
+    ] = None,
+    config_file: Annotated[
+        Path | None, typer.Option("--config", help="EpisodeConfig as YAML or JSON.")
+    ] = None,
+    out: Annotated[
+        Path, typer.Option("--out", "-o", help="Folder for the recordings (session-<time>/).")
+    ] = Path("station"),
+    record: Annotated[
+        bool, typer.Option("--record", help="Record from the start (MP4 and the JSON-lines log).")
+    ] = False,
+) -> None:
+    """The hose control station (thesis C.4.3, figure C.18): a live local web page.
+
+    ``--sim`` runs the simulator; ``--camera … --serial …`` the real rig (OpenCV camera, SR1
+    robots through the C.1 radio protocol). Prints the page's address and serves until Ctrl-C;
+    then the robots get a stop command and the recordings are closed.
+    """
+    from cinav.config import load_config
+    from cinav.errors import ConfigError
+    from cinav.hose.loop import EpisodeConfig, FrameLoop, HoseLoop, RigLoop
+
+    core, station_app = _station_modules()
+    if sim == (camera is not None or serial is not None):
+        raise ConfigError("expected either --sim or both --camera and --serial")
+    if not sim and (camera is None or serial is None):
+        raise ConfigError("the real rig needs both --camera and --serial")
+    if seed < 0:
+        raise ConfigError(f"--seed: expected an integer >= 0, got {seed}")
+    config = load_config(config_file, EpisodeConfig) if config_file else EpisodeConfig()
+    key = _token(host, token)
+    station_app.check_port(host, port)
+    from cinav.io.files import check_output
+
+    check_output(out, option="--out", folder=True)
+    loop: FrameLoop
+    if sim:
+        loop = HoseLoop(config, seed)
+        mode = "sim"
+    else:
+        from cinav.hose.radio import SerialLink
+        from cinav.hose.station.sources import open_source
+
+        source = open_source(str(camera))
+        try:
+            link = SerialLink.open(str(serial))
+        except Exception as exc:  # pyserial's errors: a port that is not there, busy, …
+            source.close()
+            raise ConfigError(f"--serial: cannot open {serial} ({exc})") from None
+        loop = RigLoop(source, link, config, monitor=str(serial).startswith("loop://"))
+        mode = "rig"
+    st = core.Station(loop, mode=mode, out_dir=out, record=("mp4",) if record else None)
+    station_app.serve(st, host=host, port=port, token=key, echo=typer.echo)
+
+
+@hose_app.command("replay")
+def replay(
+    log: Annotated[Path, typer.Argument(help="A session log (session.jsonl) of the station.")],
+    host: Annotated[str, typer.Option("--host", help="Address to listen on.")] = "127.0.0.1",
+    port: Annotated[int, typer.Option("--port", help="Port to listen on.")] = 8765,
+    token: Annotated[str | None, typer.Option("--token", help="Token to require.")] = None,
+) -> None:
+    """Play a recorded station session back on the station's page (start, pause, step, reset).
+
+    Frames come from the MP4 beside the log, else they are rendered again from the logged
+    simulator state.
+    """
+    core, station_app = _station_modules()
+    from cinav.hose.station.recording import ReplayLoop
+
+    loop = ReplayLoop(log)
+    key = _token(host, token)
+    station_app.check_port(host, port)
+    st = core.Station(loop, mode="replay")
+    station_app.serve(st, host=host, port=port, token=key, echo=typer.echo)
 
 
 def register(app: typer.Typer) -> None:

@@ -242,8 +242,10 @@ class _Evaluation:
         self.recorded: list[tuple[float, np.ndarray]] = []
 
     def add(self, step: StepResult) -> None:
+        state = step.state
+        assert state is not None, "episodes run on the simulator, whose steps hold the state"
         c, c_floor = step.curvature, step.curvature_floor
-        c_true, c_floor_true = true_curvature(step.state, self.camera)
+        c_true, c_floor_true = true_curvature(state, self.camera)
         found = np.isfinite(c)
         self.detected += bool(found.all())
         ok = found & np.isfinite(c_true)
@@ -252,7 +254,7 @@ class _Evaluation:
         self.err_floor.extend(np.abs(c_floor[okf] - c_floor_true[okf]).tolist())
         tr = self.trace
         tr["t"].append(step.t)
-        tr["leader_x"].append(float(step.state.robots[0, 0]))
+        tr["leader_x"].append(float(state.robots[0, 0]))
         tr["curvature"].append(c.tolist())
         tr["curvature_true"].append(c_true.tolist())
         tr["curvature_floor"].append(c_floor.tolist())

@@ -9,10 +9,14 @@ curvatures and the leader's compass (:class:`cinav.hose.control.Controller`), th
 through the radio of Algorithm C.1 (:class:`~cinav.hose.radio.Transmitter`, a lossy
 :class:`~cinav.hose.radio.Channel`) to each robot's :class:`~cinav.hose.control.RobotFirmware`,
 whose wheel set-points drive the physics (:class:`cinav.hose.physics.HoseSimulator`) until the
-next frame. The batch episodes (:func:`cinav.hose.episode.run_episode`) and a live control
-station call the same step; the station may change the control parameters, the leader's
-heading and the radio's copies between steps, pause (not call it), single-step, reset to a new
-random start and stop the robots at once (:meth:`HoseLoop.emergency_stop`).
+next frame. The batch episodes (:func:`cinav.hose.episode.run_episode`) and the control
+station (:mod:`cinav.hose.station`, thesis C.4.3, figure C.18) call the same step
+(:meth:`FrameLoop.step`), which :class:`RigLoop` also runs on the real rig: a frame grabbed
+from the global camera instead of rendered, the packets written to the radio's serial port
+instead of the simulated channel, no physics. The station may change the control parameters,
+the leader's heading, the radio's copies, the region of interest and the camera model between
+steps, pause (not call it), single-step, reset to a new random start and stop the robots at
+once (:meth:`FrameLoop.emergency_stop`).
 
 Decisions where the thesis is silent:
 
@@ -46,16 +50,25 @@ import numpy as np
 
 from cinav._checks import check_int, check_random_state, check_real
 from cinav.config import Config
-from cinav.errors import ConfigError, InputError
+from cinav.errors import CinavError, ConfigError, InputError
 from cinav.hose.camera import OverheadCamera, render, render_overlay
 from cinav.hose.control import Controller, ControlParams, RobotFirmware, ScriptedHand
 from cinav.hose.perception import Perception, PerceptionParams, perceive
 from cinav.hose.physics import HoseSimulator, PhysicsParams
-from cinav.hose.radio import Channel, Transmitter
+from cinav.hose.radio import SPEED_COMMANDS, Channel, Transmitter
 from cinav.hose.state import HoseState
 from cinav.hose.task import MAX_TIME_LIMIT_S, StartLimits, goal_reached, random_start
 
-__all__ = ["BACKENDS", "STAGES", "EpisodeConfig", "HoseLoop", "StepResult"]
+__all__ = [
+    "BACKENDS",
+    "STAGES",
+    "EpisodeConfig",
+    "FrameLoop",
+    "HoseLoop",
+    "LoopFault",
+    "RigLoop",
+    "StepResult",
+]
 
 BACKENDS = ("default", "mujoco")
 #: The loop's four stages, timed apart in :attr:`StepResult.timings_ms`.
@@ -245,8 +258,9 @@ class StepResult:
         Index of this camera frame (0 for the first step after a start).
     t : float
         Time of the frame (s since the start).
-    state : HoseState
-        The true state the frame shows (before this step's physics).
+    state : HoseState or None
+        The true state the frame shows (before this step's physics); None on the real rig
+        (:class:`RigLoop`).
     image : ndarray, shape (h, w, 3), uint8
         The rendered camera frame.
     perception : Perception
@@ -271,11 +285,14 @@ class StepResult:
         After the step: ``'goal'``, ``'out_of_view'`` or None (see :meth:`HoseLoop.end_reason`).
     timings_ms : dict
         Milliseconds of each of :data:`STAGES` in this step.
+    fault : str or None
+        Why the step could not run (a camera that stopped delivering frames, a serial port
+        that went away); the robots were then stopped and the loop halted.
     """
 
     frame: int
     t: float
-    state: HoseState
+    state: HoseState | None
     image: np.ndarray = field(repr=False)
     perception: Perception = field(repr=False)
     chords: np.ndarray
@@ -287,6 +304,7 @@ class StepResult:
     halted: bool
     end_reason: str | None
     timings_ms: dict[str, float]
+    fault: str | None = None
 
     @property
     def curvature(self) -> np.ndarray:
@@ -303,7 +321,285 @@ class StepResult:
         return render_overlay(self.image, self.perception, list(self.robot_states))
 
 
-class HoseLoop:
+class LoopFault(CinavError):
+    """A fault of the rig that stops one step: no camera frame, a serial port gone."""
+
+
+#: Empty perception of a frame that never came (a fault).
+def _no_perception() -> Perception:
+    return Perception(
+        boxes=np.full((3, 4), np.nan),
+        centroids=np.full((3, 2), np.nan),
+        segments=[None, None],
+        curvature=np.full(2, np.nan),
+        curvature_floor=np.full(2, np.nan),
+    )
+
+
+class FrameLoop:
+    """The per-frame step that the simulator and the real rig share (figure 4.5, C.4.3).
+
+    One :meth:`step` is: acquire a camera frame (render the true state, or grab it from the
+    global camera), perceive it (Algorithm 4.1, eq. 4.2, inside the region of interest), run
+    Algorithm 4.2, queue its commands on the transmitter of Algorithm C.1 and put the packets
+    on the air, then let the robots act until the next frame (firmware and physics in the
+    simulator; nothing to do on the rig, whose robots run by themselves). Subclasses fill in
+    the acquisition, the air and the robots: :class:`HoseLoop` (simulator) and
+    :class:`RigLoop` (camera and serial link).
+
+    Attributes
+    ----------
+    config : EpisodeConfig
+    perception_camera : OverheadCamera
+        The camera model perception uses (image size, expected robot size, the homographies of
+        the floor planes); a floor calibration (C.4.3's "configuration of the image acquisition
+        device") replaces it.
+    roi : tuple of int or None
+        Region of interest ``(u0, v0, u1, v1)`` in pixels: perception looks only inside it (the
+        rest of the frame is filled with its median colour); None: the whole frame.
+    controller : Controller
+    transmitter : Transmitter
+    frame : int
+    halted : bool
+    """
+
+    config: EpisodeConfig
+    perception_camera: OverheadCamera
+    controller: Controller
+    transmitter: Transmitter
+    firmware: list[RobotFirmware]
+    frame: int
+    halted: bool
+    roi: tuple[int, int, int, int] | None
+    _previous: Perception | None
+    _last_image: np.ndarray | None
+    _robot_z: float
+
+    # -------------------------------------------------------------- the hooks
+    def _true_state(self) -> HoseState | None:
+        return None
+
+    def _acquire(self, state: HoseState | None) -> np.ndarray:
+        raise NotImplementedError
+
+    def _leader_compass(self, t: float) -> float:
+        raise NotImplementedError
+
+    def _transmit(self, packets: list[bytes], t: float) -> None:
+        raise NotImplementedError
+
+    def _advance(self, t: float) -> tuple[float, float]:
+        raise NotImplementedError
+
+    def _firmware_levels(self) -> tuple[str, ...]:
+        return tuple(fw.level for fw in self.firmware)
+
+    def _on_fault(self) -> None:
+        self.halted = True
+
+    @property
+    def t(self) -> float:
+        raise NotImplementedError
+
+    @property
+    def radio_stats(self) -> dict[str, int]:
+        raise NotImplementedError
+
+    def end_reason(self, state: HoseState | None = None) -> str | None:
+        return None
+
+    # ------------------------------------------------------------- settings
+    def set_control(self, **changes: Any) -> ControlParams:
+        """Change Algorithm 4.2's parameters (``ControlParams`` fields) from the next step on.
+
+        For instance ``set_control(stretched_max=0.12, shrunk_min=0.35, speed_fast=0.1)``; the
+        controller and every robot's firmware get the new parameters. Returns them; a bad value
+        raises :class:`~cinav.errors.ConfigError` and changes nothing.
+        """
+        try:
+            params = replace(self.config.control, **changes)
+        except TypeError as exc:
+            raise ConfigError(f"set_control: {exc}") from None
+        self.config = replace(self.config, control=params)
+        self.controller.params = params
+        for fw in self.firmware:
+            fw.params = params
+        return params
+
+    def set_leader_heading(self, heading: float) -> None:
+        """Turn the hand's knob: the leader's heading (rad, from +x) from the current time on.
+
+        Recorded in ``config.hand_waypoints`` as a waypoint at the current time.
+        """
+        theta = check_real("heading", heading, low=-math.inf)
+        t = self.t
+        kept = tuple(w for w in self.config.hand_waypoints if w[0] < t)
+        self.config = replace(self.config, hand_waypoints=(*kept, (t, theta)))
+        self.controller.hand = ScriptedHand(
+            list(self.config.hand_waypoints), interpolate=self.config.hand_interpolate
+        )
+
+    def set_hand_waypoints(self, waypoints: Any) -> None:
+        """Replace the hand's waypoints ``((time_s, heading_rad), ...)`` (ConfigError if bad)."""
+        cfg = replace(self.config, hand_waypoints=_tuples(list(waypoints)))
+        self.config = cfg
+        self.controller.hand = ScriptedHand(
+            list(cfg.hand_waypoints), interpolate=cfg.hand_interpolate
+        )
+
+    def set_radio_copies(self, copies: int) -> None:
+        """Copies sent of every command from now on (Algorithm C.1; the thesis used 3)."""
+        copies = check_int("copies", copies, low=1)
+        self.config = replace(self.config, radio_copies=copies)
+        self.transmitter.repeats = self.config.radio_copies
+
+    def set_roi(self, roi: Any) -> None:
+        """Region of interest ``(u0, v0, u1, v1)`` (pixels) that perception searches; None: all.
+
+        Raises
+        ------
+        InputError
+            Unless ``0 <= u0 < u1 <= width`` and ``0 <= v0 < v1 <= height``.
+        """
+        if roi is None:
+            self.roi = None
+            return
+        cam = self.perception_camera
+        if cam is None:
+            raise InputError("roi: no camera frame yet to set a region of interest on")
+        try:
+            u0, v0, u1, v1 = (int(v) for v in roi)
+        except (TypeError, ValueError):
+            raise InputError(f"roi: expected (u0, v0, u1, v1) pixels, got {roi!r}") from None
+        if not (0 <= u0 < u1 <= cam.width and 0 <= v0 < v1 <= cam.height):
+            raise InputError(
+                f"roi: expected 0 <= u0 < u1 <= {cam.width} and 0 <= v0 < v1 <= {cam.height}, "
+                f"got {(u0, v0, u1, v1)}"
+            )
+        self.roi = None if (u0, v0, u1, v1) == (0, 0, cam.width, cam.height) else (u0, v0, u1, v1)
+
+    def set_perception_camera(self, camera: OverheadCamera) -> None:
+        """Perceive with ``camera`` from the next step on (a floor calibration's result)."""
+        if not isinstance(camera, OverheadCamera):
+            raise InputError(f"camera: expected an OverheadCamera, got {type(camera).__name__}")
+        self.perception_camera = camera
+        self._previous = None  # boxes of the old model no longer hold
+
+    def emergency_stop(self) -> None:
+        """Hold every robot at once until :meth:`release`.
+
+        While halted, :meth:`step` still acquires and perceives and sends no controller
+        command; the simulated firmware brakes the wheels, the real robots get stop commands.
+        """
+        self.halted = True
+
+    def release(self) -> None:
+        """End an :meth:`emergency_stop`: the robots are driven again."""
+        self.halted = False
+
+    # ------------------------------------------------------------------- step
+    def step(self) -> StepResult:
+        """One camera frame: acquire, perceive, control and radio, robots until the next frame.
+
+        Returns
+        -------
+        StepResult
+            With ``fault`` set (and the loop halted) when the frame or the link failed.
+        """
+        clock = time.perf_counter
+        state = self._true_state()
+        t = self.t
+        t0 = clock()
+        try:
+            image = self._acquire(state)
+            t1 = clock()
+            perc = self._perceive(image)
+            t2 = clock()
+            chords, commands = self._control_radio(perc, t)
+            t3 = clock()
+            control_s, physics_s = self._advance(t)
+        except LoopFault as exc:
+            return self._fault_result(t, state, str(exc))
+        timings = {
+            "render": 1000.0 * (t1 - t0),
+            "perceive": 1000.0 * (t2 - t1),
+            "control_radio": 1000.0 * (t3 - t2 + control_s),
+            "physics": 1000.0 * physics_s,
+        }
+        self._last_image = image
+        result = StepResult(
+            frame=self.frame,
+            t=t,
+            state=state,
+            image=image,
+            perception=perc,
+            chords=chords,
+            levels=tuple(self.controller.levels),
+            robot_states=tuple(self.controller.states),
+            commands=tuple(commands),
+            firmware_levels=self._firmware_levels(),
+            radio=self.radio_stats,
+            halted=self.halted,
+            end_reason=self.end_reason(),
+            timings_ms=timings,
+        )
+        self.frame += 1
+        return result
+
+    def _fault_result(self, t: float, state: HoseState | None, fault: str) -> StepResult:
+        self._on_fault()
+        cam = self.perception_camera
+        image = getattr(self, "_last_image", None)
+        if image is None:
+            image = np.zeros((cam.height, cam.width, 3), np.uint8)
+        result = StepResult(
+            frame=self.frame,
+            t=t,
+            state=state,
+            image=image,
+            perception=_no_perception(),
+            chords=np.full(2, np.nan),
+            levels=("stop",) * 3,
+            robot_states=("unseen",) * 3,
+            commands=(),
+            firmware_levels=self._firmware_levels(),
+            radio=self.radio_stats,
+            halted=True,
+            end_reason=None,
+            timings_ms=dict.fromkeys(STAGES, 0.0),
+            fault=fault,
+        )
+        self.frame += 1
+        return result
+
+    def _perceive(self, image: np.ndarray) -> Perception:
+        """Algorithm 4.1 and eq. 4.2, with the previous frame's boxes as the ROIs."""
+        if self.roi is not None:
+            image = _mask_outside(image, self.roi)
+        try:
+            perc = perceive(
+                image, self._previous, self.perception_camera, self.config.perception_params
+            )
+        except InputError as exc:  # a frame of another size than the camera model's
+            raise LoopFault(f"camera: {exc}") from None
+        self._previous = perc
+        return perc
+
+    def _control_radio(
+        self, perc: Perception, t: float
+    ) -> tuple[np.ndarray, list[tuple[int, str, str]]]:
+        """Algorithm 4.2 on the image curvatures and the leader's compass; queue and transmit."""
+        chords = _floor_chords(perc.centroids, self.perception_camera, self._robot_z)
+        if self.halted:
+            return chords, []
+        commands = self.controller.step(perc.curvature, self._leader_compass(t), t, chords=chords)
+        for rid, command, params in commands:
+            self.transmitter.send(rid, command, params)
+        self._transmit(self.transmitter.next_packets(), t)
+        return chords, commands
+
+
+class HoseLoop(FrameLoop):
     """The hose-transport system, one camera frame per :meth:`step` (Algorithms 4.1, 4.2, C.1).
 
     Parameters
@@ -320,6 +616,8 @@ class HoseLoop:
     config : EpisodeConfig
         The current settings (updated by the ``set_*`` methods).
     camera : OverheadCamera
+        The camera that renders the frames (perception uses ``perception_camera``, the same
+        unless a floor calibration replaced it).
     simulator : HoseSimulator or MujocoHoseSimulator
     controller : Controller
     transmitter : Transmitter
@@ -360,6 +658,8 @@ class HoseLoop:
         self.config = cfg
         self._simulator_cls, self._render = _backends(cfg)
         self.camera = OverheadCamera()
+        self.perception_camera = self.camera
+        self.roi = None
         self._seeds = check_random_state(seed, "seed")
         self.reset(start=start)
 
@@ -397,56 +697,11 @@ class HoseLoop:
         self.channel = Channel(cfg.loss, cfg.corruption, cfg.latency_s, random_state=s_chan)
         self.firmware = [RobotFirmware(rid, cfg.control, check=check) for rid in ids]
         self._robot_z = (cfg.perception_params or PerceptionParams()).robot_height_m / 2.0
-        self._previous: Perception | None = None
+        self._previous = None
+        self._last_image = None
         self.frame = 0
         self.stops = [0, 0]
         self._moving = [False, False]
-        self.halted = False
-
-    def set_control(self, **changes: Any) -> ControlParams:
-        """Change Algorithm 4.2's parameters (``ControlParams`` fields) from the next step on.
-
-        For instance ``set_control(stretched_max=0.12, shrunk_min=0.35, speed_fast=0.1)``; the
-        controller and every robot's firmware get the new parameters. Returns them.
-        """
-        try:
-            params = replace(self.config.control, **changes)
-        except TypeError as exc:
-            raise ConfigError(f"set_control: {exc}") from None
-        self.config = replace(self.config, control=params)
-        self.controller.params = params
-        for fw in self.firmware:
-            fw.params = params
-        return params
-
-    def set_leader_heading(self, heading: float) -> None:
-        """Turn the hand's knob: the leader's heading (rad, from +x) from the current time on.
-
-        Recorded in ``config.hand_waypoints`` as a waypoint at the current time.
-        """
-        theta = check_real("heading", heading, low=-math.inf)
-        t = self.t
-        kept = tuple(w for w in self.config.hand_waypoints if w[0] < t)
-        self.config = replace(self.config, hand_waypoints=(*kept, (t, theta)))
-        self.controller.hand = ScriptedHand(
-            list(self.config.hand_waypoints), interpolate=self.config.hand_interpolate
-        )
-
-    def set_radio_copies(self, copies: int) -> None:
-        """Copies sent of every command from now on (Algorithm C.1; the thesis used 3)."""
-        self.config = replace(self.config, radio_copies=check_int("copies", copies, low=1))
-        self.transmitter.repeats = self.config.radio_copies
-
-    def emergency_stop(self) -> None:
-        """Hold every robot at once: zero wheel set-points until :meth:`release`.
-
-        While halted, :meth:`step` still renders and perceives, sends nothing, and the physics
-        runs with the robots braked (the hose comes to rest).
-        """
-        self.halted = True
-
-    def release(self) -> None:
-        """End an :meth:`emergency_stop`: the firmware drives the wheels again."""
         self.halted = False
 
     # ------------------------------------------------------------------ state
@@ -473,78 +728,31 @@ class HoseLoop:
 
     @property
     def radio_stats(self) -> dict[str, int]:
-        """Channel statistics, commands sent and packets waiting, since the start."""
+        """Channel statistics, commands sent, packets waiting and commands the robots executed,
+        since the start."""
         return {
             **{k: int(v) for k, v in self.channel.stats.items()},
             "commands_sent": int(self.transmitter.sent_commands),
             "pending_packets": int(self.transmitter.pending_packets),
+            "executed": sum(int(fw.receiver.stats["executed"]) for fw in self.firmware),
         }
 
-    # ------------------------------------------------------------------- step
-    def step(self) -> StepResult:
-        """One camera frame: render, perceive, control and radio, physics until the next frame.
+    # ------------------------------------------------------------- the hooks
+    def _true_state(self) -> HoseState:
+        return self.state
 
-        Returns
-        -------
-        StepResult
-        """
-        clock = time.perf_counter
-        state = self.state
-        t = round(float(state.t), 9)  # the physics adds dt: drop the float drift
-        t0 = clock()
-        image = self._render(state, self.camera, rng=self._render_rng)
-        t1 = clock()
-        perc = self._perceive(image)
-        t2 = clock()
-        chords, commands = self._control_radio(perc, t)
-        t3 = clock()
-        control_s, physics_s = self._firmware_physics(t)
-        timings = {
-            "render": 1000.0 * (t1 - t0),
-            "perceive": 1000.0 * (t2 - t1),
-            "control_radio": 1000.0 * (t3 - t2 + control_s),
-            "physics": 1000.0 * physics_s,
-        }
-        result = StepResult(
-            frame=self.frame,
-            t=t,
-            state=state,
-            image=image,
-            perception=perc,
-            chords=chords,
-            levels=tuple(self.controller.levels),
-            robot_states=tuple(self.controller.states),
-            commands=tuple(commands),
-            firmware_levels=tuple(fw.level for fw in self.firmware),
-            radio=self.radio_stats,
-            halted=self.halted,
-            end_reason=self.end_reason(),
-            timings_ms=timings,
-        )
-        self.frame += 1
-        return result
+    def _acquire(self, state: HoseState | None) -> np.ndarray:
+        """Render the true state through the overhead camera."""
+        return self._render(state, self.camera, rng=self._render_rng)
 
-    def _perceive(self, image: np.ndarray) -> Perception:
-        """Algorithm 4.1 and eq. 4.2, with the previous frame's boxes as the ROIs."""
-        perc = perceive(image, self._previous, self.camera, self.config.perception_params)
-        self._previous = perc
-        return perc
+    def _leader_compass(self, t: float) -> float:
+        return self.simulator.compass(0)
 
-    def _control_radio(
-        self, perc: Perception, t: float
-    ) -> tuple[np.ndarray, list[tuple[int, str, str]]]:
-        """Algorithm 4.2 on the image curvatures and the leader's compass; queue and transmit."""
-        chords = _floor_chords(perc.centroids, self.camera, self._robot_z)
-        if self.halted:
-            return chords, []
-        commands = self.controller.step(perc.curvature, self.simulator.compass(0), t, chords=chords)
-        for rid, command, params in commands:
-            self.transmitter.send(rid, command, params)
-        for packet in self.transmitter.next_packets():
+    def _transmit(self, packets: list[bytes], t: float) -> None:
+        for packet in packets:
             self.channel.transmit(packet, t)
-        return chords, commands
 
-    def _firmware_physics(self, t: float) -> tuple[float, float]:
+    def _advance(self, t: float) -> tuple[float, float]:
         """The firmware ticks of one frame: radio bytes in, wheel set-points, physics.
 
         Returns the seconds spent in the firmware and in the physics.
@@ -573,6 +781,224 @@ class HoseLoop:
             firmware_s += t1 - t0
             physics_s += clock() - t1
         return firmware_s, physics_s
+
+
+class RigLoop(FrameLoop):
+    """The same per-frame step on the real rig: global camera in, SR1 commands out (C.4.3).
+
+    Parameters
+    ----------
+    source : object
+        The global camera: ``read(timeout_s) -> ndarray (h, w, 3) uint8 RGB or None`` (None:
+        no frame within the timeout) and ``close()``;
+        :mod:`cinav.hose.station.sources` opens OpenCV ``VideoCapture`` devices, streams and
+        video files.
+    link : SerialLink
+        The radio adaptor on a serial port (or ``loop://``).
+    config : EpisodeConfig, optional
+        Algorithm 4.2's parameters, the radio copies, the hand's waypoints (the simulator's
+        fields are unused); ``corruption > 0`` turns the CRC-8 field on.
+    camera : OverheadCamera, optional
+        The camera model for perception (a floor calibration's result); default the default
+        camera model at the first frame's size.
+    stall_s : float
+        A camera that delivers no frame for this long is a fault: the robots get stop commands
+        and the loop halts (the issue asks for 0.5 s).
+    monitor : bool
+        Read back what the link returns (``loop://`` echoes every byte) into simulated SR1
+        firmware (:class:`~cinav.hose.control.RobotFirmware`), which then reports the levels
+        the robots run and the commands executed.
+
+    Notes
+    -----
+    Time is the wall clock since the start. The central agent does not hear the leader's
+    compass on the rig (the robots send nothing back), so the followers are given the hand's
+    heading for the leader (what the leader is told to keep) in place of its compass reading.
+    While halted every frame sends a stop command to every robot (3 robots × 3 copies of 8
+    characters, 72 of the ~190 the channel carries in a frame), so a stop lost on the air is
+    repaired at the next frame.
+    """
+
+    def __init__(
+        self,
+        source: Any,
+        link: Any,
+        config: EpisodeConfig | None = None,
+        *,
+        camera: OverheadCamera | None = None,
+        stall_s: float = 0.5,
+        monitor: bool = False,
+    ) -> None:
+        cfg = EpisodeConfig() if config is None else config
+        if not isinstance(cfg, EpisodeConfig):
+            raise ConfigError(f"config: expected an EpisodeConfig, got {type(cfg).__name__}")
+        for attr in ("read", "close"):
+            if not hasattr(source, attr):
+                raise InputError(f"source: expected a frame source, {source!r} has no {attr!r}")
+        if not hasattr(link, "write"):
+            raise InputError(f"link: expected a SerialLink, got {type(link).__name__}")
+        self.config = cfg
+        self.source = source
+        self.link = link
+        self.stall_s = check_real("stall_s", stall_s, low=0.01, high=10.0)
+        self.monitor = bool(monitor)
+        if camera is None and getattr(source, "frame_size", None) is not None:
+            w, h = source.frame_size
+            camera = OverheadCamera(width=int(w), height=int(h))
+        self.perception_camera = camera  # type: ignore[assignment]  # else set at the first frame
+        self.roi = None
+        self.fault: str | None = None
+        self.reset()
+
+    def reset(self, seed: Any = None) -> None:
+        """Fresh controller, transmitter and clock (the robots are where they are)."""
+        cfg = self.config
+        check = cfg.corruption > 0
+        hand = ScriptedHand(list(cfg.hand_waypoints), interpolate=cfg.hand_interpolate)
+        self.controller = Controller(cfg.control, 3, hand=hand)
+        ids = [Controller.radio_id(r) for r in range(3)]
+        if getattr(self, "transmitter", None) is None:
+            self.transmitter = Transmitter(ids, cfg.radio_copies, check=check)
+        self.firmware = [RobotFirmware(rid, cfg.control, check=check) for rid in ids]
+        self._robot_z = (cfg.perception_params or PerceptionParams()).robot_height_m / 2.0
+        self._previous = None
+        self._last_image = None
+        self._packets = 0
+        self._bytes = 0
+        self.frame = 0
+        self.halted = False
+        self.fault = None
+        self._t0 = time.monotonic()
+
+    @property
+    def t(self) -> float:
+        """Wall time (s) since the start."""
+        return round(time.monotonic() - self._t0, 6)
+
+    @property
+    def radio_stats(self) -> dict[str, int]:
+        """Packets and bytes written, commands sent, and (with ``monitor``) executed."""
+        stats = {
+            "packets": self._packets,
+            "bytes": self._bytes,
+            "commands_sent": int(self.transmitter.sent_commands),
+            "pending_packets": int(self.transmitter.pending_packets),
+        }
+        if self.monitor:
+            stats["executed"] = sum(int(fw.receiver.stats["executed"]) for fw in self.firmware)
+        return stats
+
+    def _acquire(self, state: HoseState | None) -> np.ndarray:
+        try:
+            image = self.source.read(self.stall_s)
+        except (OSError, RuntimeError) as exc:
+            raise LoopFault(f"camera: {exc}") from None
+        if image is None:
+            raise LoopFault(f"camera: no frame for {self.stall_s:g} s; robots stopped")
+        if self.perception_camera is None:
+            h, w = image.shape[:2]
+            self.perception_camera = OverheadCamera(width=w, height=h)
+        return image
+
+    def _leader_compass(self, t: float) -> float:
+        return self.controller.hand.heading(t)
+
+    def _transmit(self, packets: list[bytes], t: float) -> None:
+        if not packets:
+            return
+        if self.fault is not None and self.fault.startswith("serial"):
+            raise LoopFault(self.fault)
+        try:
+            n = self.link.write(packets)
+        except (OSError, ValueError) as exc:  # pyserial's SerialException is an OSError
+            self.fault = f"serial port: {exc}; robots may not have got the stop command"
+            raise LoopFault(self.fault) from None
+        self._packets += len(packets)
+        self._bytes += int(n)
+        self._listen()
+
+    def _listen(self) -> None:
+        """With ``monitor``: what came back on the link, into the simulated firmware."""
+        if not self.monitor:
+            return
+        try:
+            data = self.link.read()
+        except (OSError, ValueError) as exc:
+            self.fault = f"serial port: {exc}"
+            raise LoopFault(self.fault) from None
+        if data:
+            for fw in self.firmware:
+                fw.feed(data)
+
+    def _advance(self, t: float) -> tuple[float, float]:
+        t0 = time.perf_counter()
+        if self.halted:
+            self._send_stop(t)
+        self._listen()
+        return time.perf_counter() - t0, 0.0
+
+    def _firmware_levels(self) -> tuple[str, ...]:
+        if self.monitor:
+            return tuple(fw.level for fw in self.firmware)
+        return tuple(self.controller.levels)
+
+    def _send_stop(self, t: float) -> None:
+        for rid in self.transmitter.robot_ids:
+            self.transmitter.send(rid, SPEED_COMMANDS["stop"])
+        self._transmit(self.transmitter.next_packets(), t)
+
+    def _on_fault(self) -> None:
+        self.halted = True
+        if self.fault is None or not self.fault.startswith("serial"):
+            try:
+                self._send_stop(self.t)
+            except LoopFault:
+                pass
+
+    def emergency_stop(self) -> None:
+        """Halt: every robot gets a stop command now and at every frame until :meth:`release`.
+
+        Raises nothing when the link has failed (the fault is then in the loop's ``fault``).
+        """
+        self.halted = True
+        try:
+            self._send_stop(self.t)
+        except LoopFault:
+            pass
+
+    def release(self) -> None:
+        """Drive the robots again; the controller starts afresh, so every level is sent."""
+        if self.fault is not None and self.fault.startswith("serial"):
+            raise LoopFault(f"{self.fault}: reopen the station")
+        self.halted = False
+        self.fault = None
+        cfg = self.config
+        hand = self.controller.hand
+        self.controller = Controller(cfg.control, 3, hand=hand)
+
+    def close(self) -> None:
+        """Stop the robots, then close the camera and the link."""
+        self.emergency_stop()
+        for thing in (self.source, self.link):
+            try:
+                thing.close()
+            except (OSError, RuntimeError):
+                pass
+
+
+def _mask_outside(image: np.ndarray, roi: tuple[int, int, int, int]) -> np.ndarray:
+    """A copy of ``image`` whose pixels outside ``roi`` take the median colour inside it.
+
+    The median colour of the region is floor-coloured: neither blue (robots) nor darker than
+    its surroundings (hose), so nothing is found outside, and no edge is drawn at the border.
+    """
+    u0, v0, u1, v1 = roi
+    inside = image[v0:v1, u0:u1]
+    fill = np.median(inside.reshape(-1, 3), axis=0).astype(np.uint8)
+    out = np.empty_like(image)
+    out[:] = fill
+    out[v0:v1, u0:u1] = inside
+    return out
 
 
 def _floor_chords(centroids: np.ndarray, cam: OverheadCamera, z: float) -> np.ndarray:

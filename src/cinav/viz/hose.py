@@ -1,4 +1,5 @@
-"""Hose-transport figures (thesis chapter 4): figure 4.5's strip of frames and an episode GIF.
+"""Hose-transport figures (thesis chapter 4): figure 4.5's strip of frames, an episode GIF, and
+the control station's live view (figure C.18 with figure 4.2's overlays, :func:`station_overlay`).
 
 Both take an :class:`~cinav.hose.episode.EpisodeResult` of an episode run with
 ``record_frames=True`` (its overlay frames) and return file bytes; the report and the CLI
@@ -21,8 +22,9 @@ from cinav.hose.camera import OverheadCamera
 
 if TYPE_CHECKING:
     from cinav.hose.episode import EpisodeResult
+    from cinav.hose.loop import StepResult
 
-__all__ = ["episode_gif", "figure_4_5"]
+__all__ = ["episode_gif", "figure_4_5", "station_overlay"]
 
 #: The task area's floor (4.2.1, m) that :func:`figure_4_5` crops each frame to.
 _TASK_AREA = np.array([[-1.2, -0.6], [2.1, -0.6], [2.1, 0.6], [-1.2, 0.6]])
@@ -129,3 +131,57 @@ def _crop(shape: tuple[int, int]) -> tuple[int, int, int, int]:
     u0, v0 = np.maximum(corners.min(axis=0) - np.array([30, 70]), 0).astype(int)
     u1, v1 = np.minimum(corners.max(axis=0) + np.array([30, 15]), [w, h]).astype(int)
     return int(u0), int(v0), int(u1), int(v1)
+
+
+def station_overlay(
+    step: StepResult,
+    *,
+    specular_free: bool = False,
+    roi: Sequence[int] | None = None,
+    points: Sequence[Sequence[float]] = (),
+    overlaid: bool = False,
+) -> np.ndarray:
+    """The station's camera view of one step (thesis figure C.18, overlays of figure 4.2).
+
+    Robot boxes with each robot's state, the hose skeleton of each segment in red and each
+    curvature ``c = d_h / d_r`` (eq. 4.2, :func:`cinav.hose.camera.render_overlay`), on the
+    frame or on its specular-free image (eq. 4.1, figure 4.3); the region of interest in
+    yellow, clicked calibration corners in cyan, and a banner when the robots are halted or the
+    rig has a fault.
+
+    Parameters
+    ----------
+    step : StepResult
+    specular_free : bool
+        Draw on :func:`cinav.hose.perception.specular_free` of the frame.
+    roi : (u0, v0, u1, v1), optional
+    points : sequence of (u, v)
+        Calibration corners clicked so far.
+    overlaid : bool
+        The frame already holds the overlays (a recorded video being replayed).
+
+    Returns
+    -------
+    ndarray, shape (h, w, 3), uint8
+    """
+    import cv2
+
+    from cinav.hose.camera import render_overlay
+    from cinav.hose.perception import specular_free as sf_image
+
+    image = sf_image(step.image) if specular_free else step.image
+    labels = list(step.robot_states)
+    out = image.copy() if overlaid else render_overlay(image, step.perception, labels)
+    if roi is not None:
+        u0, v0, u1, v1 = (int(v) for v in roi)
+        cv2.rectangle(out, (u0, v0), (u1 - 1, v1 - 1), (255, 220, 0), 1)
+    for k, (u, v) in enumerate(points):
+        cv2.circle(out, (int(u), int(v)), 4, (0, 255, 255), 1, cv2.LINE_AA)
+        cv2.putText(out, str(k + 1), (int(u) + 5, int(v) - 5), cv2.FONT_HERSHEY_SIMPLEX, 0.4,
+                    (0, 255, 255), 1, cv2.LINE_AA)  # fmt: skip
+    banner = step.fault or ("EMERGENCY STOP" if step.halted else None)
+    if banner:
+        cv2.rectangle(out, (0, 0), (out.shape[1], 18), (200, 0, 0), -1)
+        cv2.putText(out, banner[:90], (4, 13), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (255, 255, 255),
+                    1, cv2.LINE_AA)  # fmt: skip
+    return out
