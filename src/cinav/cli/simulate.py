@@ -112,3 +112,29 @@ def tof_walk(
         room, path, out, seed, max_frames, overwrite=overwrite, profile=profile
     )
     typer.echo(f"room {room}, path {path}, seed {seed}, profile {profile}: written to {folder}")
+
+
+@simulate_app.command("nav-walk")
+def nav_walk(
+    out: Annotated[
+        Path, typer.Option("--out", "-o", help="Folder: tof/ (E.2), optical/ (D.2), nav_walk.json.")
+    ],
+    floor: Annotated[int, typer.Option("--floor", help="Floor of the building: 3.")] = 3,
+    route: Annotated[
+        str, typer.Option("--route", help="loop, figure8 or out-and-back (they revisit places).")
+    ] = "loop",
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the walk (≥ 0).")] = 0,
+    max_frames: Annotated[
+        int | None, typer.Option("--max-frames", help="Keep only the first N frames.")
+    ] = None,
+    spacing: Annotated[
+        float, typer.Option("--spacing", help="Travel between frames (m).")
+    ] = 0.1163,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the folder.")] = False,
+) -> None:
+    """Simulate a joint walk (C.4.2): ToF frame, optical image and odometry at every frame."""
+    from cinav.simulate.nav_walk import NavWalkConfig, simulate_nav_walk
+
+    cfg = NavWalkConfig(frame_spacing_m=spacing)
+    folder = simulate_nav_walk(out, floor, route, seed, max_frames, overwrite, cfg)
+    typer.echo(f"floor {floor}, route {route}, seed {seed}: written to {folder}")
