@@ -182,6 +182,7 @@ class Station:
         self._log: SessionLog | None = None
         self.recording_dir: Path | None = None
         self._closed = False
+        self._closed_files: list[Path] = []
         if record:
             self._start_recording(list(record))
         self._step_once = True  # show the first frame at once
@@ -353,7 +354,7 @@ class Station:
             self._thread.join(timeout=5.0)
         with self._lock:
             if self._closed:
-                return []
+                return list(self._closed_files)
             self._closed = True
             self.running = False
             if self.mode != "replay":
@@ -365,6 +366,7 @@ class Station:
             close = getattr(self.loop, "close", None)
             if close is not None:
                 close()
+            self._closed_files = files
         return files
 
     # --------------------------------------------------------- messages
