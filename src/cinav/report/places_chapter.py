@@ -3,9 +3,11 @@
 On simulated walks (written in the thesis's format to a temporary folder and read back):
 the dual-LHAM protocol of 2.3, tables 2.1–2.6 of 2.4 (convex coordinates, PCA, LAAM
 endmembers) and tables 2.7–2.8 of 2.5 (on-line EIHA landmarks, voting filter), each beside
-the thesis's numbers. With GardensPoint under the data root (``data_dir``): recall@1 within
-±2 frames of every method, with and without filters, for day_left→day_right and
-day_right→night_right.
+the thesis's numbers; the on-robot experiments of 2.3.2 in the simulated laboratory (two
+paths, five runs, strict and tolerant recall, fixed-spacing and unsupervised maps) and the
+recognition area of a stored view (C.4.1). With GardensPoint under the data root
+(``data_dir``): recall@1 within ±2 frames of every method, with and without filters,
+for day_left→day_right and day_right→night_right.
 """
 
 from __future__ import annotations
@@ -150,6 +152,121 @@ def _gardens_point(quick: bool, data_dir: Path | None) -> dict[str, Any]:
     return {"root": str(root), "tolerance": 2, "rows": rows}
 
 
+def _robot_sections(quick: bool, seed: int) -> tuple[dict[str, Any], list[str], dict[str, bytes]]:
+    """2.3.2 on the robot (simulated lab) and C.4.1's recognition area; figures 2.4/2.7,
+    2.6/2.9 and C.12."""
+    from cinav.places.recognition_area import area_poses, recognition_area
+    from cinav.places.robot_runs import THESIS, RobotExperimentConfig, run_robot_experiment
+    from cinav.viz import png_bytes
+    from cinav.viz.places import (
+        lab_paths_figure,
+        recognition_area_figure,
+        robot_staircase_figure,
+    )
+
+    paths = ("straight",) if quick else ("straight", "x")
+    runs = 1 if quick else 5
+    results: dict[str, Any] = {}
+    figures: dict[str, bytes] = {}
+    rows = []
+    experiments = {}
+    t0 = time.perf_counter()
+    for path in paths:
+        res = run_robot_experiment(RobotExperimentConfig(path=path, runs=runs), seed=seed)
+        experiments[path] = res
+        results[path] = res.as_dict()
+        figures[f"robot_staircase_{path}.png"] = png_bytes(
+            robot_staircase_figure(res, title=f"{path}:")
+        )
+        for kind in res.runs:
+            for recall in res.runs[kind]:
+                sm = res.summary(kind, recall)
+                rows.append({"path": path, "map": kind, "recall": recall} | sm)
+        rows.append({"path": path, "map": "thesis", "recall": "(robot)",
+                     "views": THESIS[path]["positions"], "fps": THESIS[path]["fps"]})  # fmt: skip
+    if not quick:
+        figures["robot_paths.png"] = png_bytes(lab_paths_figure(experiments))
+    results["seconds"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    if quick:
+        area = recognition_area(area_poses()[:1], step_m=0.1, heading_offsets_deg=(0.0,))
+    else:
+        area = recognition_area(
+            area_poses(), step_m=0.02, heading_offsets_deg=(0.0, 5.0), grid_poses=1
+        )
+    results["recognition_area"] = area.as_dict() | {"seconds": time.perf_counter() - t0}
+    if not quick:
+        figures["recognition_area.png"] = png_bytes(recognition_area_figure(area))
+    area_rows = [{"method": k} | v for k, v in area.summary().items()]
+    for r in area_rows:
+        for key in ("along", "across"):
+            q = r[f"{key}_q25_q75_m"]
+            lo, hi = r[f"{key}_range_m"]
+            med = 100 * r[f"{key}_median_m"]
+            r[key] = f"{med:.0f} cm [{100 * q[0]:.0f}–{100 * q[1]:.0f}; "
+            r[key] += f"{100 * lo:.0f}–{100 * hi:.0f}]"
+    cfg = RobotExperimentConfig()
+    md = [
+        "### 2.3.2 on the robot: the laboratory paths (simulated)",
+        "",
+        f"Map run then {runs} test run(s) at {cfg.speed_mm_s:.0f} mm/s, {cfg.fps:g} frames/s, "
+        f"a map view every {cfg.spacing_m:g} m of odometry (fixed) or whenever no view "
+        f"recognises the frame (unsupervised, 2.3.1). Strict: tolerance 0; tolerant: "
+        f"{cfg.tolerance:g} of the pixels may violate. **Counting as the thesis does**: "
+        "correct, wrong and multiple are fractions of the frames that recognised something "
+        "(they add up to 1); *none* is the fraction of all frames, reported apart. fps: "
+        "Localiser.step on this machine (binarise + recall, no rendering); the thesis: ≈ 3 fps "
+        "(2.6 on the X) on the robot's 400 MHz CPU, capture included. Thesis: "
+        f"{THESIS['fractions']}.",
+        "",
+        table(
+            rows,
+            [
+                ("path", "path"),
+                ("map", "map"),
+                ("recall", "recall"),
+                ("views", "views"),
+                ("correct", "correct"),
+                ("wrong", "wrong"),
+                ("multiple", "multiple"),
+                ("none", "none (of all)"),
+                ("worst_wrong", "worst wrong"),
+                ("worst_multiple", "worst multiple"),
+                ("fps", "fps"),
+            ],
+        ),
+        "",
+        "Figures 2.4/2.7 and 2.6/2.9: "
+        + ("" if quick else "![paths](robot_paths.png) ")
+        + " ".join(f"![{p}](robot_staircase_{p}.png)" for p in paths),
+        "",
+        "### C.4.1: the recognition area of one stored view (simulated, figure C.12)",
+        "",
+        f"{len({a.pose for a in area.areas})} stored poses along walk 02's route (lab, "
+        f"corridors, halls); queries every {100 * float(area.offsets_m[1] - area.offsets_m[0]):.0f}"
+        " cm forward, backward, left and right up to 50 cm; radius = the farthest recognised "
+        "point (the thesis's rule), median [quartiles; range] over the poses. Thesis: "
+        '"more robust against displacements along the optical axis than lateral '
+        'translations … an elliptical form … radii … between 10 and 70 cm". HOG: recognised '
+        "when nearer than the median distance to the views 60 cm away.",
+        "",
+        table(
+            area_rows,
+            [
+                ("method", "recall @ heading offset"),
+                ("poses", "poses"),
+                ("along", "along the axis"),
+                ("across", "across the axis"),
+                ("along_gt_across", "share along > across"),
+            ],
+        ),
+        "",
+        "" if quick else "![recognition area](recognition_area.png)",
+        "",
+    ]
+    return results, md, figures
+
+
 def run_places_chapter(
     *, seed: int = 0, quick: bool = False, data_dir: Path | None = None
 ) -> ChapterResult:
@@ -232,6 +349,10 @@ def run_places_chapter(
                 ),
                 "",
             ]
+    robot, robot_md, robot_figures = _robot_sections(quick, seed)
+    results["robot"] = robot
+    figures |= robot_figures
+    md += robot_md
     gp = _gardens_point(quick, data_dir)
     results["gardens_point"] = gp
     if "skipped" in gp:
