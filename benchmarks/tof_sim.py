@@ -10,17 +10,40 @@ frame and odometry errors of the ``thesis`` and ``dense`` profiles; and the cali
 the thesis odometry on table 3.1's odometry row (room 125 CW, seeds 0–99): the common factor
 of the turn terms found again by bisection, and the error statistics of the stored model.
 ``--no-timing`` skips the frame rate.
+
+Issue 19 adds, beside the machine's measured peaks (streaming bandwidth, disk sequential
+write): the cost of each stage of a frame (camera pose and rays, ray casting, the sensor model,
+the reliability filter; wall and CPU time) on room 126 zz, and the end-to-end writer
+``simulate_tof_walk("126", "zz")`` with the appendix-E files, its writer alone, and the writer
+it replaced (``scipy.io.savemat(do_compression=True)`` on the same frames) as the peer.
 """
 
 from __future__ import annotations
 
+import shutil
+import tempfile
+import time
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from _common import machine_info, make_parser, print_table, time_call, write_json
-from cinav.simulate.rooms import HAVE_NUMBA
+from _common import (
+    fmt_bytes,
+    load_note,
+    machine_info,
+    make_parser,
+    measure_peaks,
+    print_machine,
+    print_peaks,
+    print_table,
+    time_call,
+    write_json,
+)
+from cinav.datasets.tof_walk import write_tof_walk
+from cinav.simulate.rooms import HAVE_NUMBA, cast
+from cinav.simulate.rooms import room as get_room
 from cinav.simulate.tof_walk import (
     TOF_WALK_PROFILES,
     ToFOdometryModel,
@@ -28,10 +51,16 @@ from cinav.simulate.tof_walk import (
     _odometry,
     _to_start_frame,
     _world_poses,
+    profile_config,
     simulate_tof_travel,
+    simulate_tof_walk,
 )
+from cinav.tof.camera import measure, pixel_rays
+from cinav.tof.reliability import filter_points
 
 GOAL_FPS = 100.0
+GOAL_END_TO_END_FPS = 100.0
+GOAL_RENDER_FPS = 300.0
 TABLE_3_1_ODOMETRY = {"mean_mm": 2585.0, "accumulated_mm": 695602.0, "final_mm": 5255.0}
 CALIBRATION_SEEDS = range(100)
 
@@ -141,6 +170,123 @@ def calibration() -> dict[str, Any]:
     return res
 
 
+def stage_profile(seed: int, frames: int) -> dict[str, Any]:
+    """Per-frame wall and CPU time of each stage of a frame, room 126 zz, dense profile."""
+    cfg = profile_config("dense")
+    world = walk_poses("126", "zz", seed, cfg)[0][:frames]
+    cam = cfg.camera
+    rays = pixel_rays(cam.width, cam.height, cam.fov_deg)
+    table = get_room("126").table()
+    stages = ("pose and rays", "cast", "measure", "filter")
+    wall = dict.fromkeys(stages, 0.0)
+    cpu = dict.fromkeys(stages, 0.0)
+    children = np.random.SeedSequence(seed).spawn(len(world))
+
+    def clock(name: str, t0: tuple[float, float]) -> tuple[float, float]:
+        now = time.perf_counter(), time.process_time()
+        wall[name] += now[0] - t0[0]
+        cpu[name] += now[1] - t0[1]
+        return now
+
+    for warm in (True, False):
+        for i, pose in enumerate(world[:2] if warm else world):
+            t = time.perf_counter(), time.process_time()
+            R, origin = cfg.mount.camera_pose(pose)
+            dirs = rays @ R.T
+            t = clock("pose and rays", t)
+            hit = cast(origin, dirs, table)
+            t = clock("cast", t)
+            f = measure(hit.range, hit.cos, hit.reflectivity, np.random.default_rng(children[i]),
+                        specular=hit.specular, camera=cam, rays=rays)  # fmt: skip
+            t = clock("measure", t)
+            filter_points(f.amplitude, f.distance, f.x, f.y, f.z, mount=cfg.mount)
+            clock("filter", t)
+        if warm:
+            wall = dict.fromkeys(stages, 0.0)
+            cpu = dict.fromkeys(stages, 0.0)
+    n = len(world)
+    out = {k: {"wall_ms": 1e3 * wall[k] / n, "cpu_ms": 1e3 * cpu[k] / n} for k in stages}
+    total = sum(wall.values()) / n
+    out["render"] = {"wall_ms": 1e3 * total, "cpu_ms": 1e3 * sum(cpu.values()) / n,
+                     "fps": 1.0 / total, "frames": n}  # fmt: skip
+    rows = [[k, f"{v['wall_ms']:.2f}", f"{v['cpu_ms']:.2f}"] for k, v in out.items()]
+    print_table(
+        f"Where a frame's time goes: room 126 zz, {n} frames (per frame)",
+        ["stage", "wall ms", "cpu ms"],
+        rows,
+        notes=[f"render: {out['render']['fps']:.0f} frames/s (goal ≥ {GOAL_RENDER_FPS:.0f}); "
+               "cpu ms > wall ms where a stage runs on both cores"],
+    )  # fmt: skip
+    return out
+
+
+def end_to_end(seed: int, frames: int | None, peaks: dict[str, Any]) -> dict[str, Any]:
+    """``simulate_tof_walk`` with the files, its writer alone, and the old writer (peer)."""
+    import scipy.io
+
+    tmp = Path(tempfile.mkdtemp(prefix="cinav-tof-bench-"))
+    try:
+        simulate_tof_walk("126", "zz", tmp / "warm", seed, 2)  # compile or load the kernels
+        t0 = time.perf_counter()
+        folder = simulate_tof_walk("126", "zz", tmp / "walk", seed, frames)
+        total = time.perf_counter() - t0
+        walk_bytes = sum(f.stat().st_size for f in folder.iterdir())
+        mat_bytes = (folder / "secuencia.mat").stat().st_size
+        t = simulate_tof_travel("126", "zz", seed, frames)
+        n = len(t)
+        images = dict(amplitudes=t.amplitudes, distances=t.distances, x=t.x, y=t.y, z=t.z)
+        t0 = time.perf_counter()
+        write_tof_walk(tmp / "again", **images, odometry=t.odometry, true_poses=t.true_poses,
+                       clouds_camera=t.clouds_camera, clouds_robot=t.clouds_robot)  # fmt: skip
+        writer = time.perf_counter() - t0
+
+        def cell(seq: Any) -> np.ndarray:
+            c = np.empty((len(seq),), dtype=object)
+            for k, item in enumerate(seq):
+                c[k] = item
+            return c.reshape(-1, 1)
+
+        mdict = {
+            "imagenesAmp": cell(list(t.amplitudes)), "imagenesDist": cell(list(t.distances)),
+            "imagenesX": cell(list(t.x)), "imagenesY": cell(list(t.y)),
+            "imagenesZ": cell(list(t.z)), "posiciones": t.odometry,
+            "secuenciaPuntos": cell(t.clouds_camera),
+            "secuenciaPuntosRobot": cell(t.clouds_robot),
+        }  # fmt: skip
+        t0 = time.perf_counter()
+        scipy.io.savemat(tmp / "scipy.mat", mdict, do_compression=True)
+        old_mat = time.perf_counter() - t0
+        old_mat_bytes = (tmp / "scipy.mat").stat().st_size
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    disk = peaks.get("disk", {}).get("bytes_per_s")
+    res = {
+        "frames": n, "total_s": total, "fps": n / total, "walk_bytes": walk_bytes,
+        "mat_bytes": mat_bytes, "writer_s": writer, "writer_ms_per_frame": 1e3 * writer / n,
+        "old_savemat_s": old_mat, "old_savemat_bytes": old_mat_bytes,
+        "writer_bytes_per_s": walk_bytes / writer,
+        "writer_fraction_of_disk_peak": (walk_bytes / writer) / disk if disk else None,
+    }  # fmt: skip
+    frac = res["writer_fraction_of_disk_peak"]
+    print_table(
+        f"End to end: simulate_tof_walk('126', 'zz') with the appendix-E files, {n} frames",
+        ["what", "time", "per frame", "frames/s", "bytes"],
+        [
+            ["simulate + write", f"{total:.2f} s", f"{1e3 * total / n:.1f} ms",
+             f"{n / total:.0f}", fmt_bytes(walk_bytes)],
+            ["  writer alone (.dat, .txt, secuencia.mat)", f"{writer:.2f} s",
+             f"{1e3 * writer / n:.1f} ms", f"{n / writer:.0f}", fmt_bytes(walk_bytes)],
+            ["  peer: scipy savemat, compressed (the old .mat)", f"{old_mat:.2f} s",
+             f"{1e3 * old_mat / n:.1f} ms", f"{n / old_mat:.0f}", fmt_bytes(old_mat_bytes)],
+        ],
+        notes=[f"writer: {walk_bytes / writer / 1e6:.0f} MB/s of files"
+               + (f", {100 * frac:.0f} % of the disk's sequential write peak" if frac else ""),
+               f"goal ≥ {GOAL_END_TO_END_FPS:.0f} frames/s end to end: "
+               + ("PASS" if n / total >= GOAL_END_TO_END_FPS else "MISS")],
+    )  # fmt: skip
+    return res
+
+
 def main() -> None:
     parser = make_parser(__doc__.splitlines()[0])
     parser.add_argument("--no-timing", action="store_true", help="skip the frame rate")
@@ -150,6 +296,10 @@ def main() -> None:
         if args.json:
             write_json(args.json, {"machine": machine_info(), **summary})
         return
+    info = machine_info()
+    print_machine(info)
+    peaks = measure_peaks(("stream", "disk"), quick=args.quick)
+    print_peaks(peaks)
     frames = 40
     repeats = 2 if args.quick else 5
     rows, results = [], {}
@@ -170,14 +320,24 @@ def main() -> None:
         rows,
         notes=[f"goal ≥ {GOAL_FPS:.0f} frames/s: {status} ({best:.0f})"],
     )
+    stages = stage_profile(args.seed, 60 if args.quick else 200)
+    e2e = end_to_end(args.seed, 60 if args.quick else None, peaks)
+    print(f"\n{load_note(info['load_average_at_start'])}")
     if args.json:
         write_json(
             args.json,
             {
-                "machine": machine_info(),
+                "machine": info,
+                "machine_peaks": peaks,
                 **summary,
                 "results": results,
+                "stages": stages,
+                "end_to_end": e2e,
                 "goal": {"fps": GOAL_FPS, "measured": best, "status": status},
+                "goals": {
+                    "end_to_end_fps": {"limit": GOAL_END_TO_END_FPS, "measured": e2e["fps"]},
+                    "render_fps": {"limit": GOAL_RENDER_FPS, "measured": stages["render"]["fps"]},
+                },
             },
         )
 

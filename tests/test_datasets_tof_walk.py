@@ -182,3 +182,59 @@ def test_a_dat_that_is_not_a_file(tmp_path, kind):
         os.symlink(tmp_path / "nonexistent", p)
     with pytest.raises(DatasetError, match=r"x\.dat: (a folder|a FIFO|a dangling link|no such)"):
         read_tof_walk(tmp_path / "w")
+
+
+def _mat_elements(raw: bytes) -> tuple[bytes, list[int], bytes]:
+    """Header, the data types of the top-level elements, and their decompressed bytes."""
+    import zlib
+
+    pos, types, body = 128, [], b""
+    while pos < len(raw):
+        mdtype, nbytes = np.frombuffer(raw[pos : pos + 8], "<u4")
+        types.append(int(mdtype))
+        chunk = raw[pos + 8 : pos + 8 + nbytes]
+        body += zlib.decompress(chunk) if mdtype == 15 else raw[pos : pos + 8] + chunk
+        pos += 8 + int(nbytes) + (-int(nbytes) % 8 if mdtype != 15 else 0)
+    return raw[:128], types, body
+
+
+@pytest.mark.parametrize("n", [0, 1, 3])
+def test_secuencia_mat_is_scipys_layout(tmp_path, monkeypatch, n):
+    """The one-pass writer lays out every variable as scipy.io.savemat does."""
+    import io
+
+    import scipy.io
+
+    import cinav.datasets.tof_walk as tw
+
+    monkeypatch.setattr(tw, "_DEFLATE_CHUNK", 20_000)  # several deflate pieces per element
+    d = _walk(n=n, seed=4)
+    cam = [np.arange(3 * (k + 2), dtype=float).reshape(-1, 3) for k in range(n)]
+    out = write_tof_walk(tmp_path / "w", **d, clouds_camera=cam)
+    header, types, body = _mat_elements((out / "secuencia.mat").read_bytes())
+    assert types == [15] * 8  # one compressed element per variable, as before
+
+    def cell(seq):
+        c = np.empty((len(seq),), dtype=object)
+        for k, item in enumerate(seq):
+            c[k] = item
+        return c.reshape(-1, 1)
+
+    mdict = {
+        "imagenesAmp": cell(list(d["amplitudes"])),
+        "imagenesDist": cell(list(d["distances"])),
+        "imagenesX": cell(list(d["x"])),
+        "imagenesY": cell(list(d["y"])),
+        "imagenesZ": cell(list(d["z"])),
+        "posiciones": d["odometry"],
+        "secuenciaPuntos": cell(cam),
+        "secuenciaPuntosRobot": cell([np.zeros((0, 3)) for _ in range(n)]),
+    }
+    ref = io.BytesIO()
+    scipy.io.savemat(ref, mdict, do_compression=False)
+    assert body == ref.getvalue()[128:]
+    assert header[116:] == ref.getvalue()[116:128]
+    assert header[:116].startswith(b"MATLAB 5.0 MAT-file")
+    if n:
+        m = scipy.io.loadmat(out / "secuencia.mat")
+        np.testing.assert_array_equal(m["imagenesZ"][n - 1, 0], d["z"][n - 1])

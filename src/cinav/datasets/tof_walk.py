@@ -201,8 +201,6 @@ def write_tof_walk(
     DatasetError
         If the folder exists (without ``overwrite``) or cannot be written.
     """
-    import scipy.io
-
     images = {
         "amplitudes": _check_images(amplitudes, "amplitudes", np.uint16),
         "distances": _check_images(distances, "distances", np.uint16),
@@ -219,39 +217,176 @@ def write_tof_walk(
     cam = _check_clouds(clouds_camera, "clouds_camera", n)
     rob = _check_clouds(clouds_robot, "clouds_robot", n)
 
-    def cell(seq) -> np.ndarray:
-        out = np.empty((len(seq),), dtype=object)
-        for k, item in enumerate(seq):
-            out[k] = item
-        return out.reshape(-1, 1)
-
     target = Path(folder)
     with atomic_folder(target, overwrite=overwrite, replaceable=looks_like_tof_walk) as tmp:
         for name, (attr, dtype) in _DAT_FILES.items():
-            data = np.ascontiguousarray(images[attr], dtype=dtype).tobytes(order="C")
-            write_file_synced(tmp / name, data)
+            # the checked stacks are C-contiguous native little-endian: written as they lie
+            _write_buffers(tmp / name, [np.ascontiguousarray(images[attr], dtype=dtype)])
         write_file_synced(tmp / ODOMETRY_FILE, _format_poses(odo))
         if truth is not None:
             write_file_synced(tmp / TRUE_POSES_FILE, _format_poses(truth))
-        mdict = {
-            "imagenesAmp": cell(list(images["amplitudes"])),
-            "imagenesDist": cell(list(images["distances"])),
-            "imagenesX": cell(list(images["x"])),
-            "imagenesY": cell(list(images["y"])),
-            "imagenesZ": cell(list(images["z"])),
-            "posiciones": odo,
-            "secuenciaPuntos": cell(cam),
-            "secuenciaPuntosRobot": cell(rob),
-        }
-        mat_path = tmp / MAT_FILE
-        scipy.io.savemat(mat_path, mdict, do_compression=True)
-        with open(mat_path, "rb+") as fh:
-            # the MAT-5 header's 116 text bytes carry a creation time; fix them so that the
-            # same input gives the same bytes (the rest of the header is left as written)
-            fh.write(_MAT_HEADER_TEXT)
-            fh.flush()
-            os.fsync(fh.fileno())
+        variables: list[tuple[str, np.ndarray | bytes]] = [
+            (_MAT_IMAGE_CELLS[attr], images[attr]) for attr in _MAT_IMAGE_CELLS
+        ]
+        variables += [
+            ("posiciones", _mat_element("posiciones", odo)),
+            ("secuenciaPuntos", _mat_element("secuenciaPuntos", _cell(cam))),
+            ("secuenciaPuntosRobot", _mat_element("secuenciaPuntosRobot", _cell(rob))),
+        ]
+        _write_mat(tmp / MAT_FILE, variables)
     return target
+
+
+#: zlib level of secuencia.mat's compressed elements. The frames are sensor noise in their low
+#: bits: level 6 (scipy's) saves 1 % of the size over level 1 at 3× the time.
+MAT_COMPRESSION_LEVEL = 1
+#: bytes of each independently deflated piece of one compressed element (see _deflate)
+_DEFLATE_CHUNK = 4 * 2**20
+
+# variable of secuencia.mat -> the image stack it holds, in the order they are written
+_MAT_IMAGE_CELLS = {
+    "amplitudes": "imagenesAmp",
+    "distances": "imagenesDist",
+    "x": "imagenesX",
+    "y": "imagenesY",
+    "z": "imagenesZ",
+}
+# MAT-5 data types (mi*) and array classes (mx*), MATLAB's "MAT-File Format", table 1-1 / 1-3
+_MI_INT8, _MI_INT16, _MI_UINT16, _MI_INT32, _MI_UINT32 = 1, 3, 4, 5, 6
+_MI_MATRIX, _MI_COMPRESSED = 14, 15
+_MX_CELL, _MX_INT16, _MX_UINT16 = 1, 10, 11
+
+
+def _cell(seq: Sequence[np.ndarray]) -> np.ndarray:
+    out = np.empty((len(seq),), dtype=object)
+    for k, item in enumerate(seq):
+        out[k] = item
+    return out.reshape(-1, 1)
+
+
+def _mat_element(name: str, value: np.ndarray) -> bytes:
+    """One top-level variable as scipy's MAT-5 writer lays it out, uncompressed."""
+    from io import BytesIO
+
+    from scipy.io.matlab._mio5 import MatFile5Writer, VarWriter5
+
+    stream = BytesIO()
+    writer = VarWriter5(MatFile5Writer(stream))
+    writer.write_top(value, name.encode("latin1"), False)
+    return stream.getvalue()
+
+
+def _tag(mdtype: int, nbytes: int) -> np.ndarray:
+    return np.array([mdtype, nbytes], dtype="<u4")
+
+
+def _image_cell(name: str, stack: np.ndarray) -> np.ndarray:
+    """An n×1 cell of 144×176 int16/uint16 matrices, byte for byte as scipy writes it.
+
+    Built in one pass: the per-frame headers are the same for every frame, so the element is
+    an (n, header + data) byte array whose data columns take the frames in MATLAB's
+    column-major order.
+    """
+    n, rows, cols = stack.shape
+    signed = stack.dtype == np.int16
+    mi, mx = (_MI_INT16, _MX_INT16) if signed else (_MI_UINT16, _MX_UINT16)
+    data_bytes = rows * cols * 2
+    frame_header = np.concatenate(
+        [
+            _tag(_MI_MATRIX, 16 + 16 + 8 + 8 + data_bytes + (-data_bytes % 8)),
+            _tag(_MI_UINT32, 8),
+            np.array([mx, 0], "<u4"),
+            _tag(_MI_INT32, 8),
+            np.array([rows, cols], "<u4"),
+            _tag(_MI_INT8, 0),  # empty name
+            _tag(mi, data_bytes),
+        ]
+    ).view(np.uint8)
+    per_frame = len(frame_header) + data_bytes + (-data_bytes % 8)
+    encoded = name.encode("latin1")
+    if len(encoded) <= 4:  # pragma: no cover - the cell names are longer
+        raise ValueError("small-element names are not written by _image_cell")
+    name_field = np.zeros(8 + len(encoded) + (-len(encoded) % 8), np.uint8)
+    name_field[:8] = _tag(_MI_INT8, len(encoded)).view(np.uint8)
+    name_field[8 : 8 + len(encoded)] = np.frombuffer(encoded, np.uint8)
+    head = np.concatenate(
+        [
+            _tag(_MI_UINT32, 8).view(np.uint8),
+            np.array([_MX_CELL, 0], "<u4").view(np.uint8),
+            _tag(_MI_INT32, 8).view(np.uint8),
+            np.array([n, 1], "<i4").view(np.uint8),
+            name_field,
+        ]
+    )
+    out = np.zeros(8 + len(head) + n * per_frame, np.uint8)
+    out[:8] = _tag(_MI_MATRIX, len(out) - 8).view(np.uint8)
+    out[8 : 8 + len(head)] = head
+    body = out[8 + len(head) :].reshape(n, per_frame)
+    body[:, : len(frame_header)] = frame_header
+    data = body[:, len(frame_header) : len(frame_header) + data_bytes]
+    # column-major frames: write the (n, cols, rows) transpose into the data columns
+    data.view(stack.dtype.newbyteorder("<")).reshape(n, cols, rows)[...] = stack.transpose(0, 2, 1)
+    return out
+
+
+def _deflate(data: memoryview, level: int, pool) -> bytes:
+    """zlib stream of ``data``, deflated in independent pieces on ``pool``'s threads.
+
+    Each piece but the last ends with a full flush (byte-aligned, no back-references across
+    it), so the concatenation is one valid deflate stream; the header and the Adler-32 of
+    the whole data make it a zlib stream. The bytes depend on the piece size, not on the
+    number of threads. zlib releases the GIL, so the pieces compress on all cores.
+    """
+    import zlib
+
+    pieces = [data[i : i + _DEFLATE_CHUNK] for i in range(0, len(data), _DEFLATE_CHUNK)] or [data]
+
+    def one(k: int) -> bytes:
+        co = zlib.compressobj(level, zlib.DEFLATED, -15)
+        last = k == len(pieces) - 1
+        return co.compress(pieces[k]) + co.flush(zlib.Z_FINISH if last else zlib.Z_FULL_FLUSH)
+
+    body = b"".join(pool.map(one, range(len(pieces))))
+    # zlib header: deflate, 32 kB window; FLEVEL as zlib.compress writes it for this level
+    flevel = 0 if level < 2 else 1 if level < 6 else 2 if level == 6 else 3
+    cmf = 0x78
+    flg = flevel << 6
+    flg += 31 - ((cmf << 8) + flg) % 31
+    return bytes([cmf, flg]) + body + zlib.adler32(data).to_bytes(4, "big")
+
+
+def _write_buffers(path: Path, buffers: Sequence[object]) -> None:
+    """Create ``path`` and write the buffers in turn (no copies), then fsync."""
+    with open(path, "xb") as fh:
+        for buf in buffers:
+            view = memoryview(buf)  # type: ignore[arg-type]
+            if view.nbytes:
+                fh.write(view.cast("B"))
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def _write_mat(path: Path, variables: Sequence[tuple[str, np.ndarray | bytes]]) -> None:
+    """secuencia.mat: the MAT-5 header and one compressed element per variable.
+
+    The layout is scipy.io.savemat's with ``do_compression=True`` (the tests compare the
+    decompressed elements with scipy's); the image cells are built here in one pass instead
+    of one scipy call per frame, and compressed at :data:`MAT_COMPRESSION_LEVEL` on all cores.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    header = np.zeros(128, np.uint8)
+    header[:116] = np.frombuffer(_MAT_HEADER_TEXT, np.uint8)
+    header[124:126] = np.array([0x0100], "<u2").view(np.uint8)
+    header[126:128] = np.frombuffer(b"IM", np.uint8)
+    buffers: list[object] = [header]
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        for name, value in variables:
+            raw = _image_cell(name, value) if isinstance(value, np.ndarray) else value
+            view = memoryview(raw)  # type: ignore[arg-type]
+            packed = _deflate(view.cast("B") if view.nbytes else view, MAT_COMPRESSION_LEVEL, pool)
+            buffers += [_tag(_MI_COMPRESSED, len(packed)), packed]
+    _write_buffers(path, buffers)
 
 
 _MAT_HEADER_TEXT = b"MATLAB 5.0 MAT-file, written by cinav (thesis appendix E.2)".ljust(116, b" ")

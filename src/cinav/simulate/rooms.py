@@ -187,6 +187,38 @@ class CastResult:
 
 
 T_MIN = 1e-6
+#: metres a rectangle's corners must lie beyond a bounding plane of the rays to be skipped
+_CULL_MARGIN = 1e-6
+
+
+def _bounding_planes(dirs: np.ndarray) -> np.ndarray:
+    """Normals ``n`` (k, 3) with ``d·n ≥ 0`` for every ray ``d``: the view frustum's sides.
+
+    Around the mean direction ``f`` the rays' slopes ``d·e/d·f`` on two axes ``e ⊥ f`` lie in
+    [lo, hi]; ``hi·f − e`` and ``e − lo·f`` bound them, ``f`` itself is the plane behind the
+    camera. The slopes are widened a little so that rounding never puts a ray outside. With
+    rays not all in front of one plane (a field of view of 180° or more) there are none.
+    """
+    if len(dirs) == 0:
+        return np.zeros((0, 3))
+    f = dirs.mean(axis=0)
+    norm = float(np.linalg.norm(f))
+    if not norm > 0:
+        return np.zeros((0, 3))
+    f = f / norm
+    along = dirs @ f
+    if not (along > 1e-3).all():
+        return np.zeros((0, 3))
+    helper = np.array([1.0, 0.0, 0.0]) if abs(f[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(f, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(f, e1)
+    planes = [f]
+    for e in (e1, e2):
+        slope = (dirs @ e) / along
+        pad = 1e-9 + 1e-9 * float(np.abs(slope).max())
+        planes += [(slope.max() + pad) * f - e, e - (slope.min() - pad) * f]
+    return np.ascontiguousarray(planes)
 
 
 def cast_numpy(origin: np.ndarray, dirs: np.ndarray, table: np.ndarray) -> tuple:
@@ -219,28 +251,64 @@ def cast_numpy(origin: np.ndarray, dirs: np.ndarray, table: np.ndarray) -> tuple
 if HAVE_NUMBA:
 
     @njit(parallel=True, cache=True)
-    def _cast_numba(origin, dirs, table, best, cosb, idx):  # pragma: no cover - compiled
+    def _cast_numba(origin, dirs, table, planes, best, cosb, idx):  # pragma: no cover - compiled
         n = dirs.shape[0]
         m = table.shape[0]
+        # rectangles wholly outside one of the half-spaces that hold every ray (``planes``,
+        # through the origin) cannot be hit by any ray: they are skipped. All four corners
+        # beyond a plane by a margin puts every point of the rectangle beyond it.
+        live = np.empty(m, np.int64)
+        n_live = 0
+        for j in range(m):
+            out = False
+            for k in range(planes.shape[0]):
+                if out:
+                    break
+                far = True
+                for c in range(4):
+                    px = table[j, P0] - origin[0]
+                    py = table[j, P0 + 1] - origin[1]
+                    pz = table[j, P0 + 2] - origin[2]
+                    if c == 1 or c == 3:
+                        px += table[j, U]
+                        py += table[j, U + 1]
+                        pz += table[j, U + 2]
+                    if c == 2 or c == 3:
+                        px += table[j, V]
+                        py += table[j, V + 1]
+                        pz += table[j, V + 2]
+                    if px * planes[k, 0] + py * planes[k, 1] + pz * planes[k, 2] > -_CULL_MARGIN:
+                        far = False
+                        break
+                out = far
+            if not out:
+                live[n_live] = j
+                n_live += 1
+        # w = p0 − origin and num = w·n depend on the rectangle only: once per call, not per
+        # ray (the same operations in the same order as the twin, so the same bits)
+        w = np.empty((m, 3))
+        num = np.empty(m)
+        for j in range(m):
+            w[j, 0] = table[j, P0] - origin[0]
+            w[j, 1] = table[j, P0 + 1] - origin[1]
+            w[j, 2] = table[j, P0 + 2] - origin[2]
+            num[j] = w[j, 0] * table[j, N] + w[j, 1] * table[j, N + 1] + w[j, 2] * table[j, N + 2]
         for i in numba.prange(n):
             d0, d1, d2 = dirs[i, 0], dirs[i, 1], dirs[i, 2]
             bt = np.inf
             bj = -1
             bc = 0.0
-            for j in range(m):
+            for jj in range(n_live):
+                j = live[jj]
                 den = d0 * table[j, N] + d1 * table[j, N + 1] + d2 * table[j, N + 2]
                 if den == 0.0:
                     continue
-                w0 = table[j, P0] - origin[0]
-                w1 = table[j, P0 + 1] - origin[1]
-                w2 = table[j, P0 + 2] - origin[2]
-                num = w0 * table[j, N] + w1 * table[j, N + 1] + w2 * table[j, N + 2]
-                t = num / den
+                t = num[j] / den
                 if not (t > T_MIN and t < bt):
                     continue
-                q0 = d0 * t - w0
-                q1 = d1 * t - w1
-                q2 = d2 * t - w2
+                q0 = d0 * t - w[j, 0]
+                q1 = d1 * t - w[j, 1]
+                q2 = d2 * t - w[j, 2]
                 a = (q0 * table[j, U] + q1 * table[j, U + 1] + q2 * table[j, U + 2]) * table[
                     j, INV_UU
                 ]
@@ -279,7 +347,7 @@ def cast(
     else:
         n = d.shape[0]
         best, cosb, idx = np.empty(n), np.empty(n), np.empty(n, dtype=np.int64)
-        _cast_numba(o, d, tab, best, cosb, idx)
+        _cast_numba(o, d, tab, _bounding_planes(d), best, cosb, idx)
     hit = idx >= 0
     refl = np.where(hit, tab[idx, REFL], 0.0)
     spec = hit & (tab[idx, SPEC] > 0)

@@ -419,7 +419,7 @@ def render_frame(
     hit = cast(t, rays @ R.T, table, backend=cfg.backend)
     return measure(
         hit.range, hit.cos, hit.reflectivity, rng,
-        specular=hit.specular, camera=cfg.camera, rays=rays,
+        specular=hit.specular, camera=cfg.camera, rays=rays, backend=cfg.backend,
     )  # fmt: skip
 
 

@@ -35,6 +35,15 @@ from cinav._checks import check_int, check_real
 from cinav.config import Config
 from cinav.errors import ConfigError, InputError
 
+try:  # numba is an optional extra
+    import numba
+
+    from cinav._numba import njit
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover - exercised when the extra is absent
+    HAVE_NUMBA = False
+
 __all__ = [
     "AMBIGUITY_RANGE_M",
     "FOV_DEG",
@@ -236,6 +245,7 @@ def measure(
     camera: SR3000 = SR3000(),
     rays: np.ndarray | None = None,
     noise: bool = True,
+    backend: str = "auto",
 ) -> ToFFrame:
     """What the SR-3000 stores for true radial ranges.
 
@@ -256,12 +266,19 @@ def measure(
         Unit rays (default :func:`pixel_rays` of the camera); x, y, z = distance·ray.
     noise : bool
         False gives the noise-free model (wrap, amplitude, quantisation only).
+    backend : {"auto", "numpy", "numba"}
+        The noisy model runs as two compiled passes over the pixels when numba is installed
+        (``"auto"``); ``"numpy"`` is the twin, which gives the same bytes for the same ``rng``.
 
     Returns
     -------
     ToFFrame
         amplitude uint16, distance uint16 mm, x/y/z int16 mm (raw camera frame).
     """
+    if backend not in ("auto", "numpy", "numba"):
+        raise ConfigError(f"backend must be auto, numpy or numba, got {backend!r}")
+    if backend == "numba" and not HAVE_NUMBA:
+        raise ConfigError("backend 'numba' needs numba: pip install 'cinav[fast]'")
     r = np.asarray(ranges, dtype=float)
     shape = (camera.height, camera.width)
     if r.shape != shape:
@@ -271,6 +288,8 @@ def measure(
     if rays is None:
         rays = pixel_rays(camera.width, camera.height, camera.fov_deg)
     L = camera.ambiguity_range_m
+    if noise and backend != "numpy" and HAVE_NUMBA:
+        return _measure_compiled(r, cosv, refl, rng, specular, camera, rays)
     hit = np.isfinite(r) & (r > 0)
     rr = np.where(hit, r, np.inf)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -302,3 +321,188 @@ def measure(
     p = dist_mm.astype(float)[..., None] * rays
     xyz = np.clip(np.rint(p), -32_768, 32_767).astype(np.int16)
     return ToFFrame(amplitude, dist_mm, xyz[..., 0], xyz[..., 1], xyz[..., 2])
+
+
+def _measure_compiled(
+    r: np.ndarray,
+    cosv: np.ndarray,
+    refl: np.ndarray,
+    rng: np.random.Generator,
+    specular: np.ndarray | None,
+    cam: SR3000,
+    rays: np.ndarray,
+) -> ToFFrame:
+    """The noisy :func:`measure` in two numba passes, with the twin's random draws.
+
+    Every draw whose size does not depend on the image is made first, in the twin's order and
+    shapes, so the generator's stream is the same; the outlier count is known after the first
+    pass, and its draws come between the passes, as in the twin. The passes repeat the twin's
+    float operations one for one (no fastmath), so the bytes are equal; a test checks it.
+    """
+    shape = r.shape
+    u_mix = rng.random((2, *shape))
+    n_dist = rng.standard_normal(shape)
+    n_shot = rng.standard_normal(shape)
+    n_read = rng.standard_normal(shape)
+    u_out = rng.random(shape)
+    has_spec = specular is not None
+    if has_spec:
+        spec = np.ascontiguousarray(np.broadcast_to(np.asarray(specular, dtype=bool), shape))
+        u_spec = rng.random(shape)
+    else:
+        spec = np.zeros((1, 1), dtype=bool)
+        u_spec = np.zeros((1, 1))
+    r = np.ascontiguousarray(r)
+    cosv = np.ascontiguousarray(cosv)
+    refl = np.ascontiguousarray(refl)
+    d = np.empty(shape)
+    amp = np.empty(shape)
+    bad = np.empty(shape, dtype=np.bool_)
+    lo_slope = (TABLE_C1_SIGMA_MM[1] - TABLE_C1_SIGMA_MM[0]) / 0.7
+    hi_slope = TABLE_C1_SIGMA_MM[3] - TABLE_C1_SIGMA_MM[2]
+    nb = _measure_pass1(
+        r, cosv, refl, u_mix, n_dist, n_shot, n_read, u_out, spec, u_spec, has_spec,
+        cam.amplitude_gain, cam.mixed_threshold_m, cam.mixed_probability, cam.max_sigma_mm,
+        cam.amplitude_read_noise, cam.outlier_fraction, cam.specular_probability,
+        TABLE_C1_RANGE_M, TABLE_C1_SIGMA_MM, lo_slope, hi_slope, d, amp, bad,
+    )  # fmt: skip
+    L = cam.ambiguity_range_m
+    if nb:
+        d_bad = rng.random(nb) * L
+        a_bad = rng.exponential(cam.outlier_amplitude, nb)
+    else:
+        d_bad = a_bad = np.zeros(0)
+    dist_mm = np.empty(shape, np.uint16)
+    amplitude = np.empty(shape, np.uint16)
+    xyz = np.empty((3, *shape), np.int16)
+    rays_c = np.ascontiguousarray(rays, dtype=np.float64)
+    _measure_pass2(
+        d, amp, bad, d_bad, a_bad, L, float(cam.saturation), rays_c, dist_mm, amplitude, xyz
+    )
+    return ToFFrame(amplitude, dist_mm, xyz[0], xyz[1], xyz[2])
+
+
+if HAVE_NUMBA:
+
+    @njit(cache=True)
+    def _interp_c1(x, xp, fp):  # pragma: no cover - compiled
+        # np.interp's arithmetic (numpy/_core/src/multiarray/compiled_base.c) for a sorted xp
+        n = xp.shape[0]
+        if x < xp[0]:
+            return fp[0]
+        if x > xp[n - 1]:
+            return fp[n - 1]
+        if x == xp[n - 1]:
+            return fp[n - 1]
+        j = 0
+        while j + 1 < n and xp[j + 1] <= x:
+            j += 1
+        if xp[j] == x:
+            return fp[j]
+        slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+        return slope * (x - xp[j]) + fp[j]
+
+    @njit(parallel=True, cache=True)
+    def _measure_pass1(
+        r, cosv, refl, u_mix, n_dist, n_shot, n_read, u_out, spec, u_spec, has_spec,
+        gain, thr, p_mix, max_sigma, read_noise, p_out, p_spec, xp, fp, lo_slope, hi_slope,
+        d_out, amp_out, bad_out,
+    ):  # fmt: skip  # pragma: no cover - compiled
+        h, w = r.shape
+        inf = np.inf
+        for pi in numba.prange(h):
+            i = np.int64(pi)  # the prange index may be unsigned: keep max(i - 1, 0) integer
+            for j in range(w):
+                rv = r[i, j]
+                hit = np.isfinite(rv) and rv > 0
+                rr = rv if hit else inf
+                amp = gain * refl[i, j] * abs(cosv[i, j]) / rr**2 if hit else 0.0
+                big = rr if np.isfinite(rr) else 1e3
+                # the 4 neighbours (edge-padded), up, down, left, right; first largest wins
+                best_d = -1.0
+                other = 0.0
+                aother = 0.0
+                for q in range(4):
+                    ii, jj = i, j
+                    if q == 0:
+                        ii = max(i - 1, 0)
+                    elif q == 1:
+                        ii = min(i + 1, h - 1)
+                    elif q == 2:
+                        jj = max(j - 1, 0)
+                    else:
+                        jj = min(j + 1, w - 1)
+                    rn = r[ii, jj]
+                    hn = np.isfinite(rn) and rn > 0
+                    nb_r = rn if hn else 1e3
+                    dq = abs(nb_r - big)
+                    if dq > best_d:
+                        best_d = dq
+                        other = nb_r
+                        aother = gain * refl[ii, jj] * abs(cosv[ii, jj]) / rn**2 if hn else 0.0
+                mix = (best_d > thr) and (u_mix[0, i, j] < p_mix) and np.isfinite(rr)
+                mix = mix and other < 1e3
+                if mix:
+                    wgt = u_mix[1, i, j]
+                    rr = wgt * big + (1 - wgt) * other
+                    amp = wgt * amp + (1 - wgt) * aother
+                if hit:
+                    ref_amp = gain / rr**2
+                    dv = rr
+                else:
+                    ref_amp = 1.0
+                    dv = 0.0
+                s = _interp_c1(dv, xp, fp)
+                if dv > 3.0:
+                    s = fp[3] + hi_slope * (dv - 3.0)
+                if dv < 0.3:
+                    s = max(fp[0] + lo_slope * (dv - 0.3), 0.5)
+                sigma = s * np.sqrt(ref_amp / max(amp, 1e-9))
+                sigma = min(sigma, max_sigma) / 1000.0
+                dv = dv + sigma * n_dist[i, j]
+                amp = amp + np.sqrt(max(amp, 0.0)) * n_shot[i, j]
+                amp = amp + read_noise * n_read[i, j]
+                b = (not hit) or (u_out[i, j] < p_out)
+                if has_spec:
+                    b = b or (spec[i, j] and u_spec[i, j] < p_spec)
+                d_out[i, j] = dv
+                amp_out[i, j] = amp
+                bad_out[i, j] = b
+        nb = 0
+        for i in range(h):
+            for j in range(w):
+                if bad_out[i, j]:
+                    nb += 1
+        return nb
+
+    @njit(cache=True)
+    def _clip_rint(x, lo, hi):  # pragma: no cover - compiled
+        v = np.rint(x)
+        return lo if v < lo else hi if v > hi else v
+
+    @njit(cache=True)
+    def _measure_pass2(
+        d, amp, bad, d_bad, a_bad, L, saturation, rays, dist_mm, amplitude, xyz
+    ):  # pragma: no cover - compiled
+        h, w = d.shape
+        k = 0
+        for i in range(h):
+            for j in range(w):
+                dv = d[i, j]
+                av = amp[i, j]
+                if bad[i, j]:
+                    dv = d_bad[k]
+                    av = a_bad[k]
+                    k += 1
+                # np.mod for floats (npy_divmod): fmod, moved into [0, L) for L > 0
+                m = np.fmod(dv, L)
+                if m != 0.0:
+                    if m < 0.0:
+                        m += L
+                else:
+                    m = 0.0
+                dm = _clip_rint(m * 1000.0, 0.0, 65_535.0)
+                dist_mm[i, j] = np.uint16(dm)
+                amplitude[i, j] = np.uint16(_clip_rint(av, 0.0, saturation))
+                for c in range(3):
+                    xyz[c, i, j] = np.int16(_clip_rint(dm * rays[i, j, c], -32_768.0, 32_767.0))
