@@ -43,6 +43,7 @@ def assert_lists_formats(message: str) -> None:
 def test_formats_is_a_plain_dict_of_detector_loader_description():
     assert type(FORMATS) is dict
     assert list(FORMATS) == [
+        "nav-walk",
         "optical-walk",
         "tof-walk",
         "7scenes",

@@ -27,7 +27,15 @@ from cinav.errors import CinavError
 
 __all__ = ["COMMAND_MODULES", "app", "main"]
 
-COMMAND_MODULES: tuple[str, ...] = ("reproduce", "simulate", "places", "egomotion", "hose", "sweep")
+COMMAND_MODULES: tuple[str, ...] = (
+    "reproduce",
+    "simulate",
+    "places",
+    "egomotion",
+    "hose",
+    "navigation",
+    "sweep",
+)
 """Modules under :mod:`cinav.cli` whose ``register(app)`` adds their commands."""
 
 app = typer.Typer(

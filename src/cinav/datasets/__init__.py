@@ -41,6 +41,7 @@ from cinav.datasets.optical_walk import (
     read_walk,
     write_travel,
 )
+from cinav.datasets.nav_walk import looks_like_nav_walk, read_nav_walk
 from cinav.datasets.rosbag import looks_like_rosbag, read_rosbag
 from cinav.datasets.sevenscenes import looks_like_sevenscenes, read_sevenscenes
 from cinav.datasets.tof_walk import looks_like_tof_walk, read_tof_walk
@@ -77,6 +78,11 @@ class DatasetFormat(NamedTuple):
 
 
 FORMATS: dict[str, DatasetFormat] = {
+    "nav-walk": DatasetFormat(
+        looks_like_nav_walk,
+        read_nav_walk,
+        "joint nav walk (C.4.2): nav_walk.json + tof/ (appendix E.2) + optical/ (D.2)",
+    ),
     "optical-walk": DatasetFormat(
         looks_like_walk,
         read_walk,
