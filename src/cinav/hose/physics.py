@@ -254,7 +254,15 @@ class HoseSimulator:
         params: PhysicsParams | None = None,
         *,
         random_state=None,
+        backend: str = "auto",
     ) -> None:
+        if backend not in ("auto", "numpy", "numba"):
+            raise ConfigError(f"backend: expected 'auto', 'numpy' or 'numba', got {backend!r}")
+        if backend == "numba" and not HAVE_NUMBA:
+            raise ConfigError("backend 'numba' needs numba: pip install 'cinav[fast]'")
+        self.backend = (
+            "numba" if backend == "numba" or (backend == "auto" and HAVE_NUMBA) else ("numpy")
+        )
         if params is None:
             params = PhysicsParams()
         if not isinstance(params, PhysicsParams):
@@ -361,6 +369,22 @@ class HoseSimulator:
         # active set: -1, 0 or +1 per robot (the sign of the limiting force; 0 = holding)
         self._sat_f = np.zeros(3)
         self._sat_l = np.zeros(3)
+        # the compiled step's constants, in _nb_step's order
+        self._nb_consts = np.array([
+            dt, params.servo_time_constant_s, params.wheel_force_max_n, params.wheel_track_m,
+            params.lateral_friction, params.stick_speed, params.hose_static_friction,
+            params.hose_friction, _GRAVITY, self._inertia, self._m_robot, self._kb,
+            self._bend_scale, params.max_bending_weight, self._l,
+            params.projection_tol * self._l, self._half[0], self._half[1],
+        ], dtype=np.float64)  # fmt: skip
+        self._nb_flags = np.array(
+            [params.projection_max_iter, params.large_angle_bending, params.robot_hose_contact],
+            dtype=np.int64,
+        )
+        self._nb_attach = self._attach.astype(np.int64)
+        self._nb_w_fixed = np.ascontiguousarray(np.stack(self._w_fixed))
+        # the stiffness's Cholesky factor in dpbtrf's band layout, for _nb_pbtrs
+        self._nb_bend_factor = np.ascontiguousarray(self._bend_factor, dtype=np.float64)
 
     # ------------------------------------------------------------------ public
     @property
@@ -400,8 +424,9 @@ class HoseSimulator:
             The state after the last step.
         """
         v_set, w_set = wheel_limited_setpoints(setpoints, n_steps, self.params)
+        step = self._step_compiled if self.backend == "numba" else self._step_once
         for _ in range(int(n_steps)):
-            self._step_once(v_set, w_set)
+            step(v_set, w_set)
         return self.state
 
     def compass(self, i: int) -> float:
@@ -629,6 +654,19 @@ class HoseSimulator:
         self._force = np.sqrt(fx * fx + fy * fy)
         self._t += dt
 
+    def _step_compiled(self, v_set: np.ndarray, w_set: np.ndarray) -> None:
+        """:meth:`_step_once` as one numba call (``_nb_step``)."""
+        x, v, theta, omega, sat_f, sat_l, force = _nb_step(
+            self._x, self._v, self._theta, self._omega, self._sat_f, self._sat_l,
+            np.ascontiguousarray(v_set, dtype=np.float64),
+            np.ascontiguousarray(w_set, dtype=np.float64), self._nb_attach, self._masses,
+            self._w_hose, self._on_floor, self._nb_w_fixed, self._nb_bend_factor,
+            self._nb_consts, self._nb_flags,
+        )  # fmt: skip
+        self._x, self._v, self._theta, self._omega = x, v, theta, omega
+        self._sat_f, self._sat_l, self._force = sat_f, sat_l, force
+        self._t += self.params.dt
+
     def _bend_solve(self, x, v, d2, factor):
         """Velocities after the implicit bending step, ``d2`` the (weighted) second differences."""
         kx = np.zeros_like(x)
@@ -729,3 +767,471 @@ def _is_numeric(value: object) -> bool:
     except Exception:
         return False
     return arr.dtype.kind in "biuf"
+
+
+# ---------------------------------------------------------------- compiled step (numba)
+#
+# The same step as HoseSimulator._step_once, one compiled call per step instead of ~400 numpy
+# calls on 41-element arrays. Every array expression is written as a loop in the numpy code's
+# order of operations; the tridiagonal solves follow LAPACK's dgtsv (reference algorithm, with
+# its row interchanges) and the banded Cholesky factor and solve LAPACK's dpbtf2 / dpbtrs, so
+# the two paths agree to rounding (tests/test_hose_physics_twins.py).
+
+try:  # numba is an optional extra
+    from cinav._numba import njit as _njit
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover - exercised when the extra is absent
+    HAVE_NUMBA = False
+
+if HAVE_NUMBA:
+
+    @_njit(cache=True)
+    def _nb_gtsv(dl0, d0, du0, b0):  # pragma: no cover - compiled
+        """dgtsv for one right-hand side: returns (x, info); the inputs are not changed."""
+        n = d0.shape[0]
+        dl = dl0.copy()
+        d = d0.copy()
+        du = du0.copy()
+        b = b0.copy()
+        dl2 = np.zeros(max(n - 2, 0))
+        for i in range(n - 1):
+            if abs(d[i]) >= abs(dl[i]):
+                if d[i] == 0.0:
+                    return b, i + 1
+                fact = dl[i] / d[i]
+                d[i + 1] -= fact * du[i]
+                b[i + 1] -= fact * b[i]
+                if i < n - 2:
+                    dl2[i] = 0.0
+            else:
+                fact = d[i] / dl[i]
+                d[i] = dl[i]
+                temp = d[i + 1]
+                d[i + 1] = du[i] - fact * temp
+                if i < n - 2:
+                    dl2[i] = du[i + 1]
+                    du[i + 1] = -fact * dl2[i]
+                du[i] = temp
+                temp = b[i]
+                b[i] = b[i + 1]
+                b[i + 1] = temp - fact * b[i + 1]
+        if d[n - 1] == 0.0:
+            return b, n
+        b[n - 1] = b[n - 1] / d[n - 1]
+        if n > 1:
+            b[n - 2] = (b[n - 2] - du[n - 2] * b[n - 1]) / d[n - 2]
+        for i in range(n - 3, -1, -1):
+            b[i] = (b[i] - du[i] * b[i + 1] - dl2[i] * b[i + 2]) / d[i]
+        return b, 0
+
+    @_njit(cache=True)
+    def _nb_pbtrf(ab):  # pragma: no cover - compiled
+        """dpbtf2, upper, kd = 2, in place on the (3, n) band; returns info."""
+        n = ab.shape[1]
+        for j in range(n):
+            ajj = ab[2, j]
+            if ajj <= 0.0:
+                return j + 1
+            ajj = np.sqrt(ajj)
+            ab[2, j] = ajj
+            kn = min(2, n - 1 - j)
+            if kn > 0:
+                r = 1.0 / ajj
+                for p in range(kn):
+                    ab[1 - p, j + 1 + p] *= r
+                # dsyr: trailing kn × kn block -= u uᵀ (upper part)
+                for q in range(kn):
+                    uq = ab[1 - q, j + 1 + q]
+                    if uq != 0.0:
+                        temp = -uq
+                        for p in range(q + 1):
+                            ab[2 + p - q, j + 1 + q] += ab[1 - p, j + 1 + p] * temp
+        return 0
+
+    @_njit(cache=True)
+    def _nb_pbtrs(cb, rhs):  # pragma: no cover - compiled
+        """dpbtrs, upper, kd = 2: solve UᵀU x = rhs (n, 2) with the factor ``cb``."""
+        n = cb.shape[1]
+        out = rhs.copy()
+        for col in range(out.shape[1]):
+            # Uᵀ y = b (dtbsv upper, transposed)
+            for j in range(n):
+                temp = out[j, col]
+                for i in range(max(0, j - 2), j):
+                    temp -= cb[2 + i - j, j] * out[i, col]
+                out[j, col] = temp / cb[2, j]
+            # U x = y (dtbsv upper, no transpose)
+            for j in range(n - 1, -1, -1):
+                if out[j, col] != 0.0:
+                    out[j, col] = out[j, col] / cb[2, j]
+                    temp = out[j, col]
+                    for i in range(max(0, j - 2), j):
+                        out[i, col] -= temp * cb[2 + i - j, j]
+        return out
+
+    @_njit(cache=True)
+    def _nb_project(px0, py0, wxx, wxy, wyy, rest, tol, max_iter):  # pragma: no cover
+        px = px0.copy()
+        py = py0.copy()
+        n = px.shape[0]
+        gtx = np.zeros(n)
+        gty = np.zeros(n)
+        gx = np.empty(n)
+        gy = np.empty(n)
+        ns = n - 1
+        ux = np.empty(ns)
+        uy = np.empty(ns)
+        c = np.empty(ns)
+        ax = np.empty(ns)
+        ay = np.empty(ns)
+        diag = np.empty(ns)
+        off = np.empty(max(ns - 1, 0))
+        err = np.inf
+        for _ in range(max_iter):
+            err = 0.0
+            for k in range(ns):
+                dx = px[k + 1] - px[k]
+                dy = py[k + 1] - py[k]
+                dist = np.sqrt(dx * dx + dy * dy)
+                c[k] = dist - rest
+                err = max(err, abs(c[k]))
+                ux[k] = dx / dist
+                uy[k] = dy / dist
+            if err < tol:
+                break
+            for k in range(ns):
+                ax[k] = wxx[k] * ux[k] + wxy[k] * uy[k]
+                ay[k] = wxy[k] * ux[k] + wyy[k] * uy[k]
+                diag[k] = ux[k] * (ax[k] + wxx[k + 1] * ux[k] + wxy[k + 1] * uy[k]) + uy[k] * (
+                    ay[k] + wxy[k + 1] * ux[k] + wyy[k + 1] * uy[k]
+                )
+            for k in range(ns - 1):
+                off[k] = -(ux[k] * ax[k + 1] + uy[k] * ay[k + 1])
+            lam, info = _nb_gtsv(off, diag, off, c)
+            if info != 0:
+                break
+            gx[0] = 0.0
+            gy[0] = 0.0
+            for k in range(ns):
+                gx[k + 1] = lam[k] * ux[k]
+                gy[k + 1] = lam[k] * uy[k]
+            for k in range(ns):
+                gx[k] -= lam[k] * ux[k]
+                gy[k] -= lam[k] * uy[k]
+            for k in range(n):
+                px[k] -= wxx[k] * gx[k] + wxy[k] * gy[k]
+                py[k] -= wxy[k] * gx[k] + wyy[k] * gy[k]
+                gtx[k] += gx[k]
+                gty[k] += gy[k]
+        return px, py, gtx, gty, err / rest
+
+    @_njit(cache=True)
+    def _nb_velocity_project(vx, vy, ux, uy, wxx, wxy, wyy):  # pragma: no cover - compiled
+        n = vx.shape[0]
+        ns = n - 1
+        ax = np.empty(ns)
+        ay = np.empty(ns)
+        diag = np.empty(ns)
+        rate = np.empty(ns)
+        off = np.empty(max(ns - 1, 0))
+        for k in range(ns):
+            ax[k] = wxx[k] * ux[k] + wxy[k] * uy[k]
+            ay[k] = wxy[k] * ux[k] + wyy[k] * uy[k]
+            bx = wxx[k + 1] * ux[k] + wxy[k + 1] * uy[k]
+            by = wxy[k + 1] * ux[k] + wyy[k + 1] * uy[k]
+            diag[k] = ux[k] * (ax[k] + bx) + uy[k] * (ay[k] + by)
+            rate[k] = ux[k] * (vx[k + 1] - vx[k]) + uy[k] * (vy[k + 1] - vy[k])
+        for k in range(ns - 1):
+            off[k] = -(ux[k] * ax[k + 1] + uy[k] * ay[k + 1])
+        lam, info = _nb_gtsv(off, diag, off, rate)
+        gx = np.zeros(n)
+        gy = np.zeros(n)
+        if info != 0:
+            return vx.copy(), vy.copy(), gx, gy
+        for k in range(ns):
+            gx[k + 1] = lam[k] * ux[k]
+            gy[k + 1] = lam[k] * uy[k]
+        for k in range(ns):
+            gx[k] -= lam[k] * ux[k]
+            gy[k] -= lam[k] * uy[k]
+        ox = np.empty(n)
+        oy = np.empty(n)
+        for k in range(n):
+            ox[k] = vx[k] - (wxx[k] * gx[k] + wxy[k] * gy[k])
+            oy[k] = vy[k] - (wxy[k] * gx[k] + wyy[k] * gy[k])
+        return ox, oy, gx, gy
+
+    @_njit(cache=True)
+    def _nb_step(
+        x, v, theta0, omega0, sat_f0, sat_l0, v_set, w_set, attach, masses, w_hose, on_floor,
+        w_fixed, bend_factor, consts, flags,
+    ):  # fmt: skip  # pragma: no cover - compiled
+        """One step; returns (x_new, v_new, theta, omega, sat_f, sat_l, force)."""
+        (dt, tau_servo, f_wheel, track, lat_fric, stick, mu_s, mu_k, gravity, inertia, m,
+         kb, bend_scale, cap, rest, tol, hl, hw) = (
+            consts[0], consts[1], consts[2], consts[3], consts[4], consts[5], consts[6],
+            consts[7], consts[8], consts[9], consts[10], consts[11], consts[12], consts[13],
+            consts[14], consts[15], consts[16], consts[17],
+        )  # fmt: skip
+        max_iter = flags[0]
+        large_angle = flags[1] != 0
+        contact = flags[2] != 0
+        n = x.shape[0]
+        alpha = min(1.0, dt / tau_servo)
+        tau_lim = f_wheel * track
+        theta = np.empty(3)
+        omega = np.empty(3)
+        tau = np.empty(3)
+        f_lim = np.empty(3)
+        c = np.empty(3)
+        s = np.empty(3)
+        vf_old = np.empty(3)
+        vl_old = np.empty(3)
+        vf_des = np.empty(3)
+        for r in range(3):
+            tq = inertia * alpha * (w_set[r] - omega0[r]) / dt
+            tau[r] = min(max(tq, -tau_lim), tau_lim)
+            omega[r] = omega0[r] + tau[r] * (dt / inertia)
+            theta[r] = theta0[r] + omega[r] * dt
+            f_lim[r] = 2.0 * f_wheel - abs(tau[r]) * (2.0 / track)
+            c[r] = np.cos(theta[r])
+            s[r] = np.sin(theta[r])
+            vrx = v[attach[r], 0]
+            vry = v[attach[r], 1]
+            vf_old[r] = vrx * c[r] + vry * s[r]
+            vl_old[r] = vry * c[r] - vrx * s[r]
+            vf_des[r] = vf_old[r] + alpha * (v_set[r] - vf_old[r])
+        lat_lim = lat_fric * m * gravity
+
+        # implicit bending
+        d2 = np.empty((n - 2, 2))
+        for k in range(n - 2):
+            for q in range(2):
+                d2[k, q] = x[k, q] - 2.0 * x[k + 1, q] + x[k + 2, q]
+        if large_angle:
+            xm = np.empty((n, 2))
+            for k in range(n):
+                for q in range(2):
+                    xm[k, q] = x[k, q] + (0.5 * dt) * v[k, q]
+            t = np.empty((n - 1, 2))
+            for k in range(n - 1):
+                t0 = xm[k + 1, 0] - xm[k, 0]
+                t1 = xm[k + 1, 1] - xm[k, 1]
+                norm = np.sqrt(t0 * t0 + t1 * t1)
+                t[k, 0] = t0 / norm
+                t[k, 1] = t1 / norm
+            factor = np.zeros((3, n))
+            for k in range(n):
+                factor[2, k] = masses[k]
+            sw = np.empty(n - 2)
+            for k in range(n - 2):
+                cos_phi = t[k, 0] * t[k + 1, 0] + t[k, 1] * t[k + 1, 1]
+                wgt = min(2.0 / max(1.0 + cos_phi, 2.0 / cap), cap)
+                d2[k, 0] *= wgt
+                d2[k, 1] *= wgt
+                sw[k] = bend_scale * wgt
+            for k in range(n - 2):
+                factor[2, k] += sw[k]
+            for k in range(n - 2):
+                factor[2, k + 1] += 4.0 * sw[k]
+            for k in range(n - 2):
+                factor[2, k + 2] += sw[k]
+            for k in range(n - 2):
+                factor[1, k + 1] -= 2.0 * sw[k]
+            for k in range(n - 2):
+                factor[1, k + 2] -= 2.0 * sw[k]
+            for k in range(n - 2):
+                factor[0, k + 2] += sw[k]
+            _nb_pbtrf(factor)
+        else:
+            factor = bend_factor
+        kx = np.zeros((n, 2))
+        for k in range(n - 2):
+            for q in range(2):
+                kx[k, q] += d2[k, q]
+        for k in range(n - 2):
+            for q in range(2):
+                kx[k + 1, q] -= 2.0 * d2[k, q]
+        for k in range(n - 2):
+            for q in range(2):
+                kx[k + 2, q] += d2[k, q]
+        rhs = np.empty((n, 2))
+        for k in range(n):
+            for q in range(2):
+                rhs[k, q] = masses[k] * v[k, q] - (dt * kb) * kx[k, q]
+        v1 = _nb_pbtrs(factor, rhs)
+
+        dv = np.empty(n)
+        for k in range(n):
+            resting = v[k, 0] * v[k, 0] + v[k, 1] * v[k, 1] < stick * stick
+            dv[k] = (mu_s if resting else mu_k) * (gravity * dt)
+        for r in range(3):
+            dv[attach[r]] = 0.0
+        px = x[:, 0].copy()
+        py = x[:, 1].copy()
+        ux = np.empty(n - 1)
+        uy = np.empty(n - 1)
+        for k in range(n - 1):
+            dx = px[k + 1] - px[k]
+            dy = py[k + 1] - py[k]
+            dist = np.sqrt(dx * dx + dy * dy)
+            ux[k] = dx / dist
+            uy[k] = dy / dist
+        wxx = w_hose.copy()
+        wxy = np.zeros(n)
+        wyy = w_hose.copy()
+
+        sat_f = sat_f0.copy()
+        sat_l = sat_l0.copy()
+        inv_dt2 = 1.0 / (dt * dt)
+        qx = px
+        qy = py
+        fx = np.zeros(3)
+        fy = np.zeros(3)
+        vf = np.empty(3)
+        vl = np.empty(3)
+        over_f = np.empty(3)
+        over_l = np.empty(3)
+        req_f = np.empty(3)
+        req_l = np.empty(3)
+        tx = np.empty(n)
+        ty = np.empty(n)
+        for _ in range(8):
+            vpx = v1[:, 0].copy()
+            vpy = v1[:, 1].copy()
+            for r in range(3):
+                free_f = sat_f[r] != 0
+                free_l = sat_l[r] != 0
+                vf[r] = vf_old[r] + (dt / m) * f_lim[r] * sat_f[r] if free_f else vf_des[r]
+                vl[r] = vl_old[r] + (dt / m) * lat_lim * sat_l[r] if free_l else 0.0
+                a = attach[r]
+                vpx[a] = vf[r] * c[r] - vl[r] * s[r]
+                vpy[a] = vf[r] * s[r] + vl[r] * c[r]
+                wf = (1.0 if free_f else 0.0) / m
+                wl = (1.0 if free_l else 0.0) / m
+                cc = c[r] * c[r]
+                cs = c[r] * s[r]
+                ss = s[r] * s[r]
+                wxx[a] = wf * cc + wl * ss
+                wxy[a] = (wf - wl) * cs
+                wyy[a] = wf * ss + wl * cc
+            vpx, vpy, gvx, gvy = _nb_velocity_project(vpx, vpy, ux, uy, wxx, wxy, wyy)
+            for k in range(n):
+                speed = np.sqrt(vpx[k] * vpx[k] + vpy[k] * vpy[k])
+                keep = max(0.0, 1.0 - dv[k] / max(speed, 1e-300))
+                tx[k] = px[k] + dt * (vpx[k] * keep)
+                ty[k] = py[k] + dt * (vpy[k] * keep)
+            qx, qy, gx, gy, _err = _nb_project(tx, ty, wxx, wxy, wyy, rest, tol, max_iter)
+            best_f = -np.inf
+            best_l = -np.inf
+            wf_i = 0
+            wl_i = 0
+            for r in range(3):
+                a = attach[r]
+                fx[r] = -(gvx[a] / dt + gx[a] * inv_dt2)
+                fy[r] = -(gvy[a] / dt + gy[a] * inv_dt2)
+                req_f[r] = m * (vf_des[r] - vf_old[r]) / dt - (fx[r] * c[r] + fy[r] * s[r])
+                req_l[r] = -m * vl_old[r] / dt - (fy[r] * c[r] - fx[r] * s[r])
+                over_f[r] = 0.0 if sat_f[r] != 0 else abs(req_f[r]) / f_lim[r] - 1.0
+                over_l[r] = 0.0 if sat_l[r] != 0 else abs(req_l[r]) / lat_lim - 1.0
+                if over_f[r] > best_f:
+                    best_f = over_f[r]
+                    wf_i = r
+                if over_l[r] > best_l:
+                    best_l = over_l[r]
+                    wl_i = r
+            if max(over_f[wf_i], over_l[wl_i]) > 0.0:
+                if over_f[wf_i] >= over_l[wl_i]:
+                    sat_f[wf_i] = np.sign(req_f[wf_i])
+                else:
+                    sat_l[wl_i] = np.sign(req_l[wl_i])
+                continue
+            best_f = -np.inf
+            best_l = -np.inf
+            bf_i = 0
+            bl_i = 0
+            for r in range(3):
+                a = attach[r]
+                nvx = (qx[a] - px[a]) / dt
+                nvy = (qy[a] - py[a]) / dt
+                bfr = -sat_f[r] * (vf_des[r] - (nvx * c[r] + nvy * s[r])) if sat_f[r] != 0 else 0.0
+                blr = sat_l[r] * (nvy * c[r] - nvx * s[r]) if sat_l[r] != 0 else 0.0
+                over_f[r] = bfr
+                over_l[r] = blr
+                if bfr > best_f:
+                    best_f = bfr
+                    bf_i = r
+                if blr > best_l:
+                    best_l = blr
+                    bl_i = r
+            if max(over_f[bf_i], over_l[bl_i]) <= 1e-9:
+                break
+            if over_f[bf_i] >= over_l[bl_i]:
+                sat_f[bf_i] = 0.0
+            else:
+                sat_l[bl_i] = 0.0
+
+        if contact:
+            qx, qy = _nb_contact(qx, qy, theta, attach, on_floor, w_fixed, hl, hw, rest, tol,
+                                 max_iter)  # fmt: skip
+        x_new = np.empty((n, 2))
+        v_new = np.empty((n, 2))
+        for k in range(n):
+            x_new[k, 0] = qx[k]
+            x_new[k, 1] = qy[k]
+            v_new[k, 0] = (qx[k] - x[k, 0]) / dt
+            v_new[k, 1] = (qy[k] - x[k, 1]) / dt
+        force = np.empty(3)
+        for r in range(3):
+            force[r] = np.sqrt(fx[r] * fx[r] + fy[r] * fy[r])
+        return x_new, v_new, theta, omega, sat_f, sat_l, force
+
+    @_njit(cache=True)
+    def _nb_contact(qx, qy, theta, attach, on_floor, w_fixed, hl, hw, rest, tol, max_iter):
+        # pragma: no cover - compiled
+        n = qx.shape[0]
+        c = np.cos(theta)
+        s = np.sin(theta)
+        for _ in range(2):
+            dx = np.zeros(n)
+            dy = np.zeros(n)
+            any_inside = False
+            for k in range(n):
+                if not on_floor[k]:
+                    continue
+                sx = 0.0
+                sy = 0.0
+                for r in range(3):
+                    a = attach[r]
+                    rx = qx[k] - qx[a]
+                    ry = qy[k] - qy[a]
+                    fwd = rx * c[r] + ry * s[r]
+                    lat = ry * c[r] - rx * s[r]
+                    pen_f = hl - abs(fwd)
+                    pen_l = hw - abs(lat)
+                    inside = pen_f > 0 and pen_l > 0
+                    along = pen_f <= pen_l
+                    df = np.sign(fwd) * pen_f if inside and along else 0.0
+                    dl = np.sign(lat) * pen_l if inside and not along else 0.0
+                    if inside:
+                        any_inside = True
+                    if r == 0:
+                        sx = df * c[r] - dl * s[r]
+                        sy = df * s[r] + dl * c[r]
+                    else:
+                        sx = sx + (df * c[r] - dl * s[r])
+                        sy = sy + (df * s[r] + dl * c[r])
+                dx[k] = sx
+                dy[k] = sy
+            if not any_inside:
+                break
+            qx = qx.copy()
+            qy = qy.copy()
+            for k in range(n):
+                if on_floor[k]:
+                    qx[k] += dx[k]
+                    qy[k] += dy[k]
+            qx, qy, _gx, _gy, _e = _nb_project(qx, qy, w_fixed[0], w_fixed[1], w_fixed[2],
+                                               rest, tol, max_iter)  # fmt: skip
+        return qx, qy
