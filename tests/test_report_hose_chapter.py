@@ -54,7 +54,7 @@ def _table(md: str, first_header: str) -> list[list[str]]:
 
 def test_chapter_record(chapter):
     assert chapter.name == "hose" and "chapter 4" in chapter.title
-    assert set(chapter.results) == {"summary", "episodes", "figure_4_5"}
+    assert set(chapter.results) == {"summary", "episodes", "figure_4_5", "radio"}
     assert chapter.config["quick"] is True and chapter.config["episodes"] == 3
     assert chapter.data_note
     # the results are what results.json holds: plain JSON, no NaN
@@ -109,10 +109,11 @@ def test_episode_table(chapter):
     assert 0.0 <= summary["goal_reached_rate"] <= 1.0
 
 
-def test_figure_png_decodes(chapter):
-    assert set(chapter.figures) == {"figure_4_5.png"}
-    assert "figure_4_5.png" in chapter.summary_md
-    data = chapter.figures["figure_4_5.png"]
+@pytest.mark.parametrize("name", ["figure_4_5.png", "figure_4_3.png", "figure_4_4.png"])
+def test_figure_png_decodes(chapter, name):
+    assert set(chapter.figures) == {"figure_4_5.png", "figure_4_3.png", "figure_4_4.png"}
+    assert f"({name})" in chapter.summary_md
+    data = chapter.figures[name]
     assert data[:8] == b"\x89PNG\r\n\x1a\n"
     with Image.open(io.BytesIO(data)) as im:
         im.load()
@@ -120,3 +121,27 @@ def test_figure_png_decodes(chapter):
         pixels = np.asarray(im.convert("RGB"), dtype=np.float64)
     assert w > 300 and h > 100
     assert pixels.std() > 10  # frames drawn, not a blank canvas
+
+
+def test_radio_table(chapter):
+    header, *rows = _table(chapter.summary_md, "scheme")
+    assert header == [
+        "scheme", "copies", "loss", "delivery", "duplicates", "wrong robot", "garbled",
+        "latency (ms)", "episodes",
+    ]  # fmt: skip
+    shared = [r for r in rows if r[0].startswith("shared")]
+    per_robot = [r for r in rows if r[0].startswith("per-robot")]
+    assert [(r[1], r[2]) for r in shared] == [
+        (c, p) for c in ("1", "2", "3", "5") for p in ("0%", "10%", "30%", "50%")
+    ]
+    assert len(per_robot) == 8
+    # the shared protocol with its sequence ids and CRC: no copy run twice, none misdelivered
+    assert all(r[4] == "0" and r[5] == "0" and r[6] == "0" for r in shared)
+    # per-robot channels: cross-talk makes robots run other robots' commands
+    assert sum(int(r[5]) for r in per_robot) > 0
+    # repetition buys delivery back: at 30 % loss, 3 copies deliver more than 1
+    at30 = {r[1]: float(r[3]) for r in shared if r[2] == "30%"}
+    assert at30["1"] < at30["3"] <= at30["5"] and at30["5"] > 0.95
+    assert all(r[8] == "—" for r in rows)  # quick: no closed-loop episodes
+    radio = chapter.results["radio"]
+    assert len(radio["rows"]) == 24 and radio["config"]["episodes"] == 0

@@ -7,6 +7,11 @@ realisation (figure 4.5) and no statistics; the only numbers it gives are the cu
 ``c_1, c_2`` of the six frames of figure 4.5 (4.3.4), set here beside six frames of our first
 episode, chosen where the followers' speed levels change (the thesis's frames show "how the
 system reacts to the different states that the hose takes").
+
+Then the radio experiment of appendix C.4.3 (:mod:`cinav.hose.radio_experiment`): the shared
+channel's protocol (3 copies, sequence ids) against packet loss and corruption, beside the
+per-robot-channel scheme the thesis abandoned; and figures 4.3 (the specular-free image) and
+4.4 (the robot boxes) on a rendered frame of the first episode's start.
 """
 
 from __future__ import annotations
@@ -101,6 +106,8 @@ def run_hose_chapter(
             }
         )
     figures = {"figure_4_5.png": figure_4_5(first, times=times)}
+    figures.update(_perception_figures(seed))
+    radio_md, radio = _radio_section(seed, quick)
 
     ep_rows = [
         {
@@ -198,11 +205,23 @@ def run_hose_chapter(
         "'stops': a follower going from moving to stopped; 'loop': the hose crossed itself "
         "at some frame.",
         "",
+        "### Figures 4.3 and 4.4: the specular-free image and the robot boxes",
+        "",
+        "A rendered frame of episode 0's start: the frame and its specular-free image (eq. 4.1), "
+        "then the B channel of that image and the boxes R_i that Algorithm 4.1 (step 2) finds "
+        "in it.",
+        "",
+        "![figure 4.3-like: specular-free image](figure_4_3.png)",
+        "",
+        "![figure 4.4-like: robot boxes](figure_4_4.png)",
+        "",
+        *radio_md,
     ]
     results = {
         "summary": {k: v for k, v in summary.items() if k not in ("records", "config")},
         "episodes": records,
         "figure_4_5": {"thesis": [list(r) for r in THESIS_FIGURE_4_5], "ours": ours},
+        "radio": radio,
     }
     return ChapterResult(
         name="hose",
@@ -216,6 +235,96 @@ def run_hose_chapter(
             "curvatures come from its one realisation (figure 4.5)"
         ),
     )
+
+
+def _perception_figures(seed: int) -> dict[str, bytes]:
+    """Figures 4.3 and 4.4 on the first frame of episode 0's start (rendered, perceived)."""
+    from cinav.hose.episode import EpisodeConfig
+    from cinav.hose.loop import HoseLoop
+    from cinav.viz.hose import figure_4_3, figure_4_4
+
+    step = HoseLoop(EpisodeConfig(), (seed, 0)).step()
+    return {
+        "figure_4_3.png": figure_4_3(step.image),
+        "figure_4_4.png": figure_4_4(step.image, step.perception.boxes),
+    }
+
+
+#: Cells of the radio table that also run a closed-loop episode in the full run (an episode
+#: costs a few seconds; the open-loop measures run in every cell).
+RADIO_EPISODE_CELLS = (
+    *(("shared", c, p) for c in (1, 3) for p in (0.0, 0.3, 0.5)),
+    ("per_robot", 1, 0.0),
+    ("per_robot", 1, 0.5),
+)
+
+
+def _radio_section(seed: int, quick: bool) -> tuple[list[str], dict[str, Any]]:
+    """The C.4.3 radio table (:func:`cinav.hose.radio_experiment.run_radio_experiment`)."""
+    from cinav.hose.radio_experiment import RadioExperimentConfig, run_radio_experiment
+
+    cfg = RadioExperimentConfig(frames=150 if quick else 600, episodes=0 if quick else 1)
+    out = run_radio_experiment(cfg, seed=seed, episode_cells=RADIO_EPISODE_CELLS)
+    rows = [
+        {
+            "scheme": "shared (C.1)" if r["scheme"] == "shared" else "per-robot channels",
+            "copies": r["copies"],
+            "loss": f"{r['loss']:.0%}",
+            "delivery": _f(r["delivery_rate"], 3),
+            "duplicates": r["duplicates"],
+            "wrong": r["wrong_robot"],
+            "garbled": r["garbled"],
+            "latency": _f(r["latency_median_ms"], 0),
+            "success": "—"
+            if not r["episodes"]
+            else f"{r['episode_success_rate']:.0%} of {r['episodes']}",
+        }
+        for r in out["rows"]
+    ]
+    commands = out["rows"][0]["commands"]
+    md = [
+        "### The radio experiment (appendix C.4.3)",
+        "",
+        'The thesis: one RF channel per robot "was plagued with problems, as many command '
+        "controls were lost and overlapping communication channels caused the robots to receive "
+        'commands not sent to them", and the PC\'s transceiver had "to change constantly the '
+        'channel"; on one shared channel "merely repeating several times the desired command '
+        'will be enough", with sequence ids against executing a copy twice, and "a repetition '
+        'of 3 was enough". It gives no numbers. Here: about '
+        f"{commands} tagged commands per cell (each robot gets one in a 10 Hz frame with "
+        f"probability {cfg.command_rate}), {cfg.corruption:.0%} of the packets corrupted (a byte "
+        "flipped, dropped or inserted; the shared protocol then carries its CRC-8 field), "
+        f"per-robot channels with a {1000 * cfg.switch_delay_s:.0f} ms channel switch and "
+        f"{cfg.crosstalk:.0%} cross-talk to each neighbouring channel (the simple format: "
+        "no start byte, robot id or sequence id). 'delivery': commands executed by their robot; "
+        "'duplicates': a command executed again by its robot; 'wrong': a robot executing "
+        "another robot's command; 'garbled': executing a command never sent; 'latency': median "
+        "ms from the frame a command is sent to its execution (the robots read the radio every "
+        "20 ms); 'episodes': closed-loop runs from the same start in each cell, with true-state "
+        "perception, success = goal reached with no loop on the floor"
+        + (" (not run in the quick mode)." if quick else "."),
+        "",
+        table(
+            rows,
+            [
+                ("scheme", "scheme"),
+                ("copies", "copies"),
+                ("loss", "loss"),
+                ("delivery", "delivery"),
+                ("duplicates", "duplicates"),
+                ("wrong", "wrong robot"),
+                ("garbled", "garbled"),
+                ("latency", "latency (ms)"),
+                ("success", "episodes"),
+            ],
+        ),
+        "",
+        "On the shared channel a command whose copies are all lost also costs the next one to "
+        "that robot (it carries the sequence id of the last command executed, Algorithm C.1 "
+        "step 5), so the delivery of 1 copy is below 1 − loss.",
+        "",
+    ]
+    return md, out
 
 
 def _f(value: float | None, digits: int) -> str:

@@ -24,7 +24,7 @@ if TYPE_CHECKING:
     from cinav.hose.episode import EpisodeResult
     from cinav.hose.loop import StepResult
 
-__all__ = ["episode_gif", "figure_4_5", "station_overlay"]
+__all__ = ["episode_gif", "figure_4_3", "figure_4_4", "figure_4_5", "station_overlay"]
 
 #: The task area's floor (4.2.1, m) that :func:`figure_4_5` crops each frame to.
 _TASK_AREA = np.array([[-1.2, -0.6], [2.1, -0.6], [2.1, 0.6], [-1.2, 0.6]])
@@ -116,6 +116,97 @@ def figure_4_5(
             t, img = frames[j]
             ax.imshow(img[v0:v1, u0:u1])
             ax.set_title(f"({chr(ord('a') + j)}) t = {t:.1f} s", fontsize=9)
+    fig.tight_layout()
+    return png_bytes(fig, dpi=100)
+
+
+def _check_frame(image: np.ndarray) -> np.ndarray:
+    arr = np.asarray(image)
+    if arr.ndim != 3 or arr.shape[2] != 3 or arr.dtype != np.uint8:
+        raise ConfigError(f"image: expected an (h, w, 3) uint8 frame, got {arr.shape} {arr.dtype}")
+    return arr
+
+
+def figure_4_3(image: np.ndarray) -> bytes:
+    """Figure 4.3: a camera frame (a) and its specular-free image (b), eq. 4.1 (PNG bytes).
+
+    "The RGB image is then transformed to HSV space and its intensity channel is replaced with
+    the computed intensity image I, so that white/gray pixels become black ones" (4.3.2):
+    :func:`cinav.hose.perception.specular_free`. Both are cropped to the task area.
+
+    Parameters
+    ----------
+    image : ndarray, shape (h, w, 3), uint8
+        An RGB camera frame (a rendered one, :func:`cinav.hose.camera.render`).
+    """
+    from matplotlib.figure import Figure
+
+    from cinav.hose.perception import specular_free
+    from cinav.viz.staircase import png_bytes
+
+    img = _check_frame(image)
+    u0, v0, u1, v1 = _crop(img.shape[:2])
+    aspect = (v1 - v0) / (u1 - u0)
+    fig = Figure(figsize=(12.0, 6.0 * aspect + 0.4))
+    for ax, pic, title in zip(
+        fig.subplots(1, 2),
+        (img, specular_free(img)),
+        ("(a) original", "(b) specular-free (eq. 4.1)"),
+        strict=True,
+    ):
+        ax.imshow(pic[v0:v1, u0:u1])
+        ax.set_title(title, fontsize=9)
+        ax.axis("off")
+    fig.tight_layout()
+    return png_bytes(fig, dpi=100)
+
+
+def figure_4_4(image: np.ndarray, boxes: np.ndarray) -> bytes:
+    """Figure 4.4: the robot boxes ``R = {R_1, ..., R_n}`` found in the specular-free image.
+
+    "Since we are looking for blue robots, they can be easily found in the SF image looking for
+    the regions with highest intensities in the B channel. The result of this step is a
+    collection of boxes" (4.3.2, Algorithm 4.1 step 2): the B channel of the specular-free
+    image (a) and the frame with the boxes (b), cropped to the task area (PNG bytes).
+
+    Parameters
+    ----------
+    image : ndarray, shape (h, w, 3), uint8
+    boxes : ndarray, shape (n, 4)
+        Pixel boxes ``(u0, v0, u1, v1)`` (:attr:`cinav.hose.perception.Perception.boxes`); NaN
+        rows (robots not found) are skipped.
+    """
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Rectangle
+
+    from cinav.hose.perception import specular_free
+    from cinav.viz.staircase import png_bytes
+
+    img = _check_frame(image)
+    b = np.asarray(boxes, dtype=float)
+    if b.ndim != 2 or b.shape[1] != 4:
+        raise ConfigError(f"boxes: expected an (n, 4) array of pixel boxes, got {b.shape}")
+    u0, v0, u1, v1 = _crop(img.shape[:2])
+    aspect = (v1 - v0) / (u1 - u0)
+    fig = Figure(figsize=(12.0, 6.0 * aspect + 0.4))
+    ax_b, ax_r = fig.subplots(1, 2)
+    ax_b.imshow(specular_free(img)[v0:v1, u0:u1, 2], cmap="gray")
+    ax_b.set_title("(a) B channel of the specular-free image", fontsize=9)
+    ax_r.imshow(img[v0:v1, u0:u1])
+    ax_r.set_title("(b) robot boxes R_i (Algorithm 4.1, step 2)", fontsize=9)
+    for i, box in enumerate(b):
+        if not np.all(np.isfinite(box)):
+            continue
+        for ax in (ax_b, ax_r):
+            ax.add_patch(
+                Rectangle(
+                    (box[0] - u0, box[1] - v0), box[2] - box[0], box[3] - box[1],
+                    fill=False, edgecolor="lime", linewidth=1.5,
+                )
+            )  # fmt: skip
+        ax_r.text(box[0] - u0, box[1] - v0 - 4, f"R{i + 1}", color="lime", fontsize=9)
+    for ax in (ax_b, ax_r):
+        ax.axis("off")
     fig.tight_layout()
     return png_bytes(fig, dpi=100)
 
