@@ -146,3 +146,18 @@ def test_render_overlay_draws_boxes_and_segments():
     assert np.any(out[:50] != 200)  # text drawn
     with pytest.raises(InputError, match="image"):
         render_overlay(img[..., 0], perc)
+
+
+def test_cached_geometry_hands_out_copies():
+    cam = OverheadCamera(tilt_deg=55.0)
+    r = cam.rotation
+    r[:] = 0.0  # a caller's scribbles must not reach the cache
+    np.testing.assert_allclose(cam.rotation @ cam.rotation.T, np.eye(3), atol=1e-12)
+    h = cam.plane_homography(0.1)
+    h[:] = 0.0
+    np.testing.assert_array_equal(cam.plane_homography(0.1)[2, 2], 1.0)
+    uv = cam.floor_to_image(np.array([[0.3, 0.2]]), z=0.1)
+    np.testing.assert_allclose(cam.image_to_floor(uv, z=0.1), [[0.3, 0.2]], atol=1e-9)
+    # an equal camera shares the numbers, another tilt does not
+    assert np.array_equal(OverheadCamera(tilt_deg=55.0).centre, cam.centre)
+    assert not np.array_equal(OverheadCamera().centre, cam.centre)

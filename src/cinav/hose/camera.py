@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, TypeVar
 
 import cv2
 import numpy as np
@@ -32,6 +32,8 @@ from cinav._checks import check_int, check_random_state, check_real
 from cinav.config import Config
 from cinav.errors import ConfigError, InputError
 from cinav.hose.state import HoseGeometry, HoseState
+
+_C = TypeVar("_C")
 
 __all__ = [
     "OverheadCamera",
@@ -92,37 +94,29 @@ class OverheadCamera(Config):
             )
 
     # -- geometry ---------------------------------------------------------------------------
+    # K, R and the centre are fixed for a (frozen) camera; the renderer and the perception ask
+    # for them dozens of times a frame, so they are computed once per camera (_camera_geometry)
+    # and the properties hand out copies.
     @property
     def intrinsics(self) -> np.ndarray:
         """The 3 × 3 matrix K."""
-        return np.array(
-            [
-                [self.focal_px, 0.0, (self.width - 1) / 2.0],
-                [0.0, self.focal_px, (self.height - 1) / 2.0],
-                [0.0, 0.0, 1.0],
-            ]
-        )
+        return _camera_geometry(self)[0].copy()
 
     @property
     def rotation(self) -> np.ndarray:
         """World → camera rotation R (rows: the camera's right, down and forward axes)."""
-        t = np.deg2rad(self.tilt_deg)
-        forward = np.array([0.0, np.cos(t), -np.sin(t)])
-        right = np.array([1.0, 0.0, 0.0])
-        down = np.cross(forward, right)
-        return np.vstack([right, down, forward])
+        return _camera_geometry(self)[1].copy()
 
     @property
     def centre(self) -> np.ndarray:
         """Optical centre in the world (m)."""
-        t = np.deg2rad(self.tilt_deg)
-        back = self.stand_height_m / np.tan(t)
-        return np.array([self.target_xy[0], self.target_xy[1] - back, self.stand_height_m])
+        return _camera_geometry(self)[2].copy()
 
     def depth(self, points_world: np.ndarray) -> np.ndarray:
         """Distance of points (n, 3) along the optical axis (m)."""
         pts = _points(points_world, 3, "points_world")
-        return (pts - self.centre) @ self.rotation[2]
+        _, rot, centre = _camera_geometry(self)
+        return (pts - centre) @ rot[2]
 
     def project(self, points_world: np.ndarray) -> np.ndarray:
         """Pixel coordinates (u, v) of world points.
@@ -137,10 +131,10 @@ class OverheadCamera(Config):
         ndarray, shape (n, 2)
         """
         pts = _points(points_world, 3, "points_world")
-        cam = (pts - self.centre) @ self.rotation.T
+        k, rot, centre = _camera_geometry(self)
+        cam = (pts - centre) @ rot.T
         if np.any(cam[:, 2] <= 1e-9):
             raise InputError("points_world: some points lie behind the camera")
-        k = self.intrinsics
         u = k[0, 0] * cam[:, 0] / cam[:, 2] + k[0, 2]
         v = k[1, 1] * cam[:, 1] / cam[:, 2] + k[1, 2]
         return np.column_stack([u, v])
@@ -151,11 +145,7 @@ class OverheadCamera(Config):
         Returns the 3 × 3 matrix ``H`` with ``(x, y, 1) ~ H (u, v, 1)``, normalised to
         ``H[2, 2] = 1``.
         """
-        r = self.rotation
-        t = -r @ self.centre
-        floor_to_image = self.intrinsics @ np.column_stack([r[:, 0], r[:, 1], z * r[:, 2] + t])
-        h = np.linalg.inv(floor_to_image)
-        return h / h[2, 2]
+        return _plane_homography(self, float(z)).copy()
 
     def floor_homography(self) -> np.ndarray:
         """Homography image → floor (z = 0); see :meth:`plane_homography`."""
@@ -164,7 +154,7 @@ class OverheadCamera(Config):
     def image_to_floor(self, uv: np.ndarray, z: float = 0.0) -> np.ndarray:
         """Floor (or plane ``z``) coordinates (n, 2) of pixels (n, 2) through the homography."""
         pts = _points(uv, 2, "uv")
-        h = self.plane_homography(z)
+        h = _plane_homography(self, float(z))
         xyw = np.column_stack([pts, np.ones(len(pts))]) @ h.T
         return xyw[:, :2] / xyw[:, 2:3]
 
@@ -179,11 +169,58 @@ class OverheadCamera(Config):
         The scale on which the perception's size rules are set (its thresholds are relative to
         it, never absolute pixel counts).
         """
-        g = geometry or HoseGeometry()
-        corners = robot_corners(np.array([[*self.target_xy, 0.0]]), g)[0]
-        uv = self.project(corners).astype(np.float32)
-        area = float(cv2.contourArea(cv2.convexHull(uv)))
-        return float(np.sqrt(area)), area
+        return _robot_size_px(self, geometry or default_config(HoseGeometry))
+
+
+@functools.cache
+def default_config(cls: type[_C]) -> _C:
+    """The default instance of a frozen config class, built once.
+
+    The configs check every field on construction (a few hundred µs); the renderer and the
+    perception took a fresh default one per frame when none was given.
+    """
+    return cls()
+
+
+@functools.lru_cache(maxsize=32)
+def _camera_geometry(cam: OverheadCamera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """K, R and the optical centre of ``cam`` (read-only arrays, computed once per camera)."""
+    k = np.array(
+        [
+            [cam.focal_px, 0.0, (cam.width - 1) / 2.0],
+            [0.0, cam.focal_px, (cam.height - 1) / 2.0],
+            [0.0, 0.0, 1.0],
+        ]
+    )
+    t = np.deg2rad(cam.tilt_deg)
+    forward = np.array([0.0, np.cos(t), -np.sin(t)])
+    right = np.array([1.0, 0.0, 0.0])
+    down = np.cross(forward, right)
+    rot = np.vstack([right, down, forward])
+    back = cam.stand_height_m / np.tan(t)
+    centre = np.array([cam.target_xy[0], cam.target_xy[1] - back, cam.stand_height_m])
+    for a in (k, rot, centre):
+        a.flags.writeable = False
+    return k, rot, centre
+
+
+@functools.lru_cache(maxsize=128)
+def _plane_homography(cam: OverheadCamera, z: float) -> np.ndarray:
+    k, r, centre = _camera_geometry(cam)
+    t = -r @ centre
+    floor_to_image = k @ np.column_stack([r[:, 0], r[:, 1], z * r[:, 2] + t])
+    h = np.linalg.inv(floor_to_image)
+    h = h / h[2, 2]
+    h.flags.writeable = False
+    return h
+
+
+@functools.lru_cache(maxsize=32)
+def _robot_size_px(cam: OverheadCamera, g: HoseGeometry) -> tuple[float, float]:
+    corners = robot_corners(np.array([[*cam.target_xy, 0.0]]), g)[0]
+    uv = cam.project(corners).astype(np.float32)
+    area = float(cv2.contourArea(cv2.convexHull(uv)))
+    return float(np.sqrt(area)), area
 
 
 def _points(value: object, cols: int, name: str) -> np.ndarray:
@@ -203,7 +240,7 @@ def robot_corners(robots: np.ndarray, geometry: HoseGeometry | None = None) -> n
 
     Corner order per level: front-left, front-right, rear-right, rear-left.
     """
-    g = geometry or HoseGeometry()
+    g = geometry or default_config(HoseGeometry)
     rob = np.asarray(robots, dtype=float).reshape(-1, 3)
     hl, hw = g.robot_length_m / 2.0, g.robot_width_m / 2.0
     local = np.array([[hl, hw], [hl, -hw], [-hl, -hw], [-hl, hw]])
@@ -429,8 +466,8 @@ def render(
     the caster as a grey disc on the roof. The hose is drawn node to node with a thickness equal
     to its projected diameter (at least one pixel, antialiased).
     """
-    cam = camera or OverheadCamera()
-    par = params or RenderParams()
+    cam = camera or default_config(OverheadCamera)
+    par = params or default_config(RenderParams)
     gen = check_random_state(rng)
     robots, hose = drawable_state(state)
     g = state.geometry
@@ -504,8 +541,9 @@ def render(
 
     if par.noise_sigma > 0:
         dy, dx = gen.integers(0, _NOISE_PAD, size=2)
-        img = cv2.add(img, np.ascontiguousarray(pos[dy : dy + hgt, dx : dx + wid]))
-        img = cv2.subtract(img, np.ascontiguousarray(neg[dy : dy + hgt, dx : dx + wid]))
+        # cv2 reads the strided windows of the noise bank as they lie (no copies)
+        img = cv2.add(img, pos[dy : dy + hgt, dx : dx + wid])
+        img = cv2.subtract(img, neg[dy : dy + hgt, dx : dx + wid])
     return img
 
 
@@ -519,13 +557,14 @@ _FACES = (
 
 
 def _visible_faces(cam: OverheadCamera, corners: np.ndarray) -> list[list[int]]:
+    cam_c = _camera_geometry(cam)[2]
     out = []
     for box in corners:
         centre = box.mean(axis=0)
         faces = []
         for k, f in enumerate(_FACES):
             fc = box[list(f)].mean(axis=0)
-            if np.dot(fc - centre, cam.centre - fc) > 0:
+            if np.dot(fc - centre, cam_c - fc) > 0:
                 faces.append(k)
         out.append(faces)
     return out

@@ -26,7 +26,7 @@ from skimage.morphology import skeletonize
 
 from cinav.config import Config
 from cinav.errors import ConfigError, InputError
-from cinav.hose.camera import OverheadCamera, hose_heights, robot_corners
+from cinav.hose.camera import OverheadCamera, default_config, hose_heights, robot_corners
 from cinav.hose.state import HoseGeometry, HoseState
 
 __all__ = [
@@ -524,33 +524,35 @@ def _prune_forks(skel: np.ndarray, darkness: np.ndarray, max_len: float) -> bool
     ends = np.argwhere(nb == 1)
     if len(ends) < 2:
         return False
-    h, w = skel.shape
+    # The walk looks pixels up in Python sets and dicts, not in the arrays: each step asks for
+    # 8 neighbours, and numpy's scalar indexing cost ~3 ms a frame here.
+    vs, us = np.nonzero(skel)
+    pixels = list(zip(vs.tolist(), us.tolist(), strict=True))
+    on = set(pixels)
+    degree = dict(zip(pixels, nb[vs, us].tolist(), strict=True))
+    steps = [(dv, du) for dv in (-1, 0, 1) for du in (-1, 0, 1) if dv or du]
     spurs = []  # (junction (v, u), pixels, mean darkness)
-    for v, u in ends:
+    for v, u in ends.tolist():
         path = [(v, u)]
+        in_path = {(v, u)}
         prev = None
         cur = (v, u)
         junction = None
         while len(path) <= max_len:
             cv_, cu = cur
             nxt = [
-                (cv_ + dv, cu + du)
-                for dv in (-1, 0, 1)
-                for du in (-1, 0, 1)
-                if (dv or du)
-                and 0 <= cv_ + dv < h
-                and 0 <= cu + du < w
-                and skel[cv_ + dv, cu + du]
-                and (cv_ + dv, cu + du) != prev
-                and (cv_ + dv, cu + du) not in path
+                q
+                for q in ((cv_ + dv, cu + du) for dv, du in steps)
+                if q in on and q != prev and q not in in_path
             ]
             if not nxt:
                 break  # an isolated short piece, not a spur
-            if len(nxt) > 1 or nb[nxt[0]] > 2:
+            if len(nxt) > 1 or degree[nxt[0]] > 2:
                 junction = nxt[0] if len(nxt) == 1 else cur
                 break
             prev, cur = cur, nxt[0]
             path.append(cur)
+            in_path.add(cur)
         if junction is None:
             continue
         if junction == cur:
@@ -673,19 +675,19 @@ def perceive(
         )
     if previous is not None and not isinstance(previous, Perception):
         raise InputError(f"previous: expected a Perception or None, got {type(previous).__name__}")
-    cam = camera or OverheadCamera()
+    cam = camera or default_config(OverheadCamera)
     if arr.shape[:2] != (cam.height, cam.width):
         raise InputError(
             f"image: expected {cam.height}×{cam.width} pixels for this camera, got {arr.shape[:2]}"
         )
-    par = params or PerceptionParams()
+    par = params or default_config(PerceptionParams)
     side, area_px = cam.expected_robot_size_px()
     boxes, cents, contours = _find_robots(arr, previous, cam, par, side, area_px)
     px_per_m = cam.focal_px / float(cam.depth(np.array([[*cam.target_xy, 0.0]]))[0])
     segments = _hose_segments(arr, contours, boxes, par, side, 1.5 * px_per_m)
     c_img = np.full(2, np.nan)
     c_floor = np.full(2, np.nan)
-    g = HoseGeometry()
+    g = default_config(HoseGeometry)
     for s, seg in enumerate(segments):
         if seg is None:
             continue
