@@ -45,6 +45,22 @@ def test_egomotion_chapter_quick():
     # every row is a finite, non-negative error; the fused method tracks better than odometry
     for r in rows.values():
         assert 0 <= r["mean"] <= r["acc"] and r["final"] >= 0
+    # the peers as the thesis ran them (full 3-D) carry its numbers; the planar ones do not
+    besl3d, besl = (
+        rows["Besl–McKay ICP, full 3-D (the thesis's)"],
+        rows["Besl–McKay ICP, planar (cinav's)"],
+    )
+    assert besl3d["t_mean"] == THESIS_TABLE_3_1["besl"][0] and "t_mean" not in besl
+    assert besl3d["mean"] != besl["mean"]
+    # the thesis's claims, checked on the walk (quick: the main walk only)
+    (claim,) = res.results["claims"]
+    assert claim["walk"] == "125cw" and claim["frames"] == 50
+    assert set(claim["claims"]) >= {"mean_ok", "final_ok", "below_peers", "corners_ok"}
+    # the turn-increment experiment: larger increments leave less overlap at the corner
+    turns = res.results["turn_increment"]
+    assert [r["increment"] for r in turns] == [10.0, 17.0, 35.0]
+    assert turns[0]["min_overlap"] > turns[-1]["min_overlap"]
+    assert all(r["max_turn"] <= r["increment"] + 1e-6 for r in turns)
     fused = rows["cinav: point-to-plane + odometry (MAP)"]
     assert fused["mean"] < odo["mean"] and fused["final"] < odo["final"]
     times = {r["method"]: r for r in res.results["table_3_2"]}
@@ -58,6 +74,7 @@ def test_egomotion_chapter_quick():
         "figure_3_8_es_median_mean.png",
         "figure_3_11_error_along_path.png",
         "es_error_vs_overlap.png",
+        "es_error_vs_turn_increment.png",
     }
     # the failure mode of 3.3: one row per stride, larger strides take longer steps
     overlap = res.results["overlap"]

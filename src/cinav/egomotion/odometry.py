@@ -28,6 +28,8 @@ from __future__ import annotations
 
 import functools
 import itertools
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -46,7 +48,7 @@ from cinav.tof.mount import Mount
 if TYPE_CHECKING:
     from cinav.egomotion.manhattan import ManhattanHeading
 
-__all__ = ["Egomotion", "StepResult", "register_step"]
+__all__ = ["CodebookCache", "Egomotion", "StepResult", "register_step"]
 
 _DENSE_VOXEL_MM = 20.0  # es-dense's target cells
 _MANHATTAN_K = 50  # neighbours of a normal for the wall heading (σ 0.4° vs 0.6° with 20)
@@ -236,6 +238,51 @@ def _som_codebook(points: np.ndarray, k: int, seed: int) -> np.ndarray:
     return SOM(_grid_shape(k), random_state=rng).fit(points).codebook_
 
 
+class CodebookCache:
+    """The frames' codebooks, shared by several runs over the same frames.
+
+    Table 3.1 runs the thesis's ES and its four peers on the *same* Neural Gas codebooks
+    (3.3: "all of them applied to the same codebooks"); fitting them once per frame, not once
+    per method, is what makes the chapter's many rows affordable. A codebook is keyed by the
+    frame index and every setting it depends on (kind, size, Neural Gas mode and epochs,
+    seed, planar or 3-D, warm start, the frame-size threshold), so runs with other settings
+    fit their own. Each entry keeps the seconds its fit took, so a run that reuses it still
+    reports the time it would have taken alone (:attr:`Egomotion.codebook_seconds`).
+
+    One cache serves one sequence of frames: a frame whose size or sum differs from the one
+    stored under its index raises :class:`~cinav.errors.ConfigError`.
+    """
+
+    def __init__(self) -> None:
+        self._store: dict[tuple, tuple[np.ndarray | None, float, tuple[int, float]]] = {}
+        self.hits = 0
+        self.misses = 0
+
+    def __len__(self) -> int:
+        return len(self._store)
+
+    def get(
+        self, key: tuple, cloud: np.ndarray, fit: Callable[[], np.ndarray | None]
+    ) -> tuple[np.ndarray | None, float, bool]:
+        """``(codebook, fit seconds, reused)`` for ``key``, fitting it with ``fit()`` once."""
+        stamp = (len(cloud), float(np.sum(cloud)))
+        found = self._store.get(key)
+        if found is not None:
+            if found[2] != stamp:
+                raise ConfigError(
+                    f"codebook cache: frame {key[0]} differs from the frame cached under its "
+                    "index (one cache serves one sequence of frames)"
+                )
+            self.hits += 1
+            return found[0], found[1], True
+        t0 = time.perf_counter()
+        code = fit()
+        sec = time.perf_counter() - t0
+        self._store[key] = (code, sec, stamp)
+        self.misses += 1
+        return code, sec, False
+
+
 class Egomotion:
     """Frame-by-frame egomotion (Algorithm 3.1 and cinav's methods), state on the instance.
 
@@ -250,6 +297,8 @@ class Egomotion:
     has_odometry : bool
         Whether each frame will come with an odometry step (``prior="auto"`` then picks the
         odometry prior for cinav's methods).
+    codebook_cache : CodebookCache, optional
+        Codebooks shared with other runs over the same frames (table 3.1's rows).
 
     Attributes
     ----------
@@ -261,6 +310,9 @@ class Egomotion:
         The path so far (frame 0 is the identity) and its steps.
     degenerate, observability, n_points : list
         Per frame, as :class:`StepResult`.
+    codebook_seconds : float
+        Time spent fitting this run's codebooks, counting those taken from the cache at the
+        time their fit took; ``reused_codebook_seconds`` is the cached share.
 
     Examples
     --------
@@ -278,6 +330,7 @@ class Egomotion:
         planar: bool = True,
         mount: Mount | None = None,
         has_odometry: bool = False,
+        codebook_cache: CodebookCache | None = None,
     ) -> None:
         from cinav.egomotion.point_to_plane import PointToPlaneConfig
 
@@ -311,6 +364,9 @@ class Egomotion:
         self.observability: list[float] = [1.0]
         self.n_points: list[int] = []
         self._previous_code: np.ndarray | None = None
+        self._cache = codebook_cache
+        self.codebook_seconds = 0.0
+        self.reused_codebook_seconds = 0.0
         self._key: _Keyframe | None = None
         self._last_step = np.eye(4)
         self._manhattan: ManhattanHeading | None = None
@@ -401,11 +457,27 @@ class Egomotion:
         codebooks then coincided and the ES read the null motion. The planar methods quantise
         the floor-plane projection (x, y).
         """
-        from cinav.egomotion.neural_gas import NeuralGas
-
         cfg = self.config
         if not (ok and len(cloud) >= cfg.codebook and self._codebooks):
             return None
+        if self._cache is None:
+            t0 = time.perf_counter()
+            fitted = self._fit_codebook(cloud, i)
+            self.codebook_seconds += time.perf_counter() - t0
+            return fitted
+        warm = cfg.ng_warm_start and cfg.codebook_kind != "som"
+        key = (i, cfg.codebook_kind, cfg.codebook, cfg.ng_mode, cfg.ng_epochs, cfg.seed,
+               self.planar, warm, cfg.min_points, self._refine)  # fmt: skip
+        code, sec, reused = self._cache.get(key, cloud, lambda: self._fit_codebook(cloud, i))
+        self.codebook_seconds += sec
+        if reused:
+            self.reused_codebook_seconds += sec
+        return code
+
+    def _fit_codebook(self, cloud: np.ndarray, i: int) -> np.ndarray:
+        from cinav.egomotion.neural_gas import NeuralGas
+
+        cfg = self.config
         pts = cloud[:, :2] if self.planar else cloud
         if cfg.codebook_kind == "som":
             return _som_codebook(pts, cfg.codebook, cfg.seed + i)

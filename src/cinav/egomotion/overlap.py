@@ -16,7 +16,13 @@ from cinav._checks import as_real_array, check_real
 from cinav.errors import InputError
 from cinav.geometry import planar_to_matrix
 
-__all__ = ["frame_overlap", "step_errors", "true_steps"]
+__all__ = [
+    "corner_heading_errors",
+    "corner_spans",
+    "frame_overlap",
+    "step_errors",
+    "true_steps",
+]
 
 
 def _relative(poses_mm_deg: np.ndarray) -> np.ndarray:
@@ -78,3 +84,60 @@ def frame_overlap(source, target, step_mm_deg, *, radius_mm: float = 50.0) -> fl
     moved[:, :2] = t[:, :2] @ M[:2, :2].T + M[:2, 2]
     d, _ = cKDTree(s).query(moved, k=1, distance_upper_bound=radius)
     return float(np.mean(np.isfinite(d)))
+
+
+def corner_spans(reference, *, turn_deg: float = 5.0, min_turn_deg: float = 45.0) -> list:
+    """The corners of a planar path: ``(first, last)`` step indices of each run of steps
+    turning more than ``turn_deg`` (runs one step apart merged), whose total turn is at least
+    ``min_turn_deg`` (the walks' 90° corners; not the wobble of a straight stretch)."""
+    steps = true_steps(reference)
+    turning = np.flatnonzero(np.abs(steps[:, 2]) > turn_deg)
+    spans: list[tuple[int, int]] = []
+    for k in turning:
+        if spans and k - spans[-1][1] <= 2:
+            spans[-1] = (spans[-1][0], int(k))
+        else:
+            spans.append((int(k), int(k)))
+    return [(a, b) for a, b in spans if abs(steps[a : b + 1, 2].sum()) >= min_turn_deg]
+
+
+def corner_heading_errors(
+    estimated, reference, *, turn_deg: float = 5.0, settle: int = 2
+) -> list[dict]:
+    """Heading errors at the corners of the reference path (figure 3.8: does the ES turn?).
+
+    Parameters
+    ----------
+    estimated, reference : (n, 3) planar paths, x mm, y mm, θ degrees
+    turn_deg : a step turning more than this is part of a corner (:func:`corner_spans`)
+    settle : the heading is read this many frames after a corner's last turning step
+
+    Returns
+    -------
+    list of dict, one per corner: ``first``/``last`` (step indices), ``frame`` (where the
+    heading is read), ``true_turn`` (degrees), ``turn_error`` (the estimated turn over the
+    corner minus the true one) and ``heading_error`` (the estimate's heading minus the true
+    one at ``frame``, in (−180, 180]: what figure 3.8 shows, the error of every earlier
+    corner included).
+    """
+    est = as_real_array("estimated", estimated, 2)
+    ref = as_real_array("reference", reference, 2)
+    if est.shape != ref.shape or est.shape[1] != 3:
+        raise InputError(f"estimated and reference: expected two (n, 3) paths, got "
+                         f"{est.shape} and {ref.shape}")  # fmt: skip
+    e_steps, r_steps = true_steps(est), true_steps(ref)
+    out = []
+    for a, b in corner_spans(ref, turn_deg=turn_deg):
+        frame = min(b + 1 + settle, len(ref) - 1)
+        wrap = (est[frame, 2] - ref[frame, 2] + 180.0) % 360.0 - 180.0
+        out.append(
+            {
+                "first": a,
+                "last": b,
+                "frame": frame,
+                "true_turn": float(r_steps[a : b + 1, 2].sum()),
+                "turn_error": float(e_steps[a : b + 1, 2].sum() - r_steps[a : b + 1, 2].sum()),
+                "heading_error": float(wrap),
+            }
+        )
+    return out

@@ -59,6 +59,7 @@ from cinav.egomotion.config import PRIORS as PRIORS
 from cinav.egomotion.config import THESIS_METHODS as THESIS_METHODS
 from cinav.egomotion.config import EgomotionConfig as EgomotionConfig
 from cinav.egomotion.config import default_config as default_config
+from cinav.egomotion.odometry import CodebookCache as CodebookCache
 from cinav.egomotion.odometry import Egomotion as Egomotion
 from cinav.egomotion.odometry import StepResult as StepResult
 from cinav.egomotion.odometry import register_step as register_step
@@ -71,6 +72,7 @@ __all__ = [
     "METHODS",
     "PRIORS",
     "THESIS_METHODS",
+    "CodebookCache",
     "Egomotion",
     "EgomotionConfig",
     "EgomotionResult",
@@ -100,6 +102,11 @@ class EgomotionResult:
     n_points : ndarray (n,)
     seconds : float
         Wall time of the whole run (reading the frames included).
+    codebook_seconds : float
+        Time spent fitting the codebooks (those reused from a
+        :class:`~cinav.egomotion.odometry.CodebookCache` counted at their fit time).
+    reused_codebook_seconds : float
+        The share of ``codebook_seconds`` taken from the cache (not in ``seconds``).
     """
 
     matrices: np.ndarray
@@ -112,6 +119,8 @@ class EgomotionResult:
     config: EgomotionConfig = field(default_factory=EgomotionConfig)
     prior: str = "none"
     dof: str = "planar"
+    codebook_seconds: float = 0.0
+    reused_codebook_seconds: float = 0.0
 
     @property
     def frames_per_second(self) -> float:
@@ -157,6 +166,7 @@ def run_egomotion(
     odometry: np.ndarray | None = None,
     planar: bool | None = None,
     progress=None,
+    codebook_cache: CodebookCache | None = None,
 ) -> EgomotionResult:
     """Estimate the path from depth frames (Algorithm 3.1, and cinav's methods).
 
@@ -176,6 +186,8 @@ def run_egomotion(
         Planar robot motion; default: the sequence's ``planar``, else True.
     progress : callable, optional
         Called with the frame index after each frame.
+    codebook_cache : CodebookCache, optional
+        Codebooks shared with other runs over the same frames (fitted once per frame).
     """
     cfg = config or EgomotionConfig()
     if odometry is None:
@@ -184,7 +196,13 @@ def run_egomotion(
         planar = bool(getattr(frames, "planar", True))
     if isinstance(frames, Sequence) or hasattr(frames, "clouds"):
         frames = getattr(frames, "clouds", frames)
-    ego = Egomotion(cfg, planar=planar, mount=mount, has_odometry=odometry is not None)
+    ego = Egomotion(
+        cfg,
+        planar=planar,
+        mount=mount,
+        has_odometry=odometry is not None,
+        codebook_cache=codebook_cache,
+    )
     odo = None if odometry is None else matrices_m_to_mm(odometry)  # the clouds' unit
     t0 = time.perf_counter()
     for i, frame in enumerate(frames):
@@ -208,4 +226,6 @@ def run_egomotion(
         config=cfg,
         prior=ego.prior,
         dof=ego.dof,
+        codebook_seconds=ego.codebook_seconds,
+        reused_codebook_seconds=ego.reused_codebook_seconds,
     )

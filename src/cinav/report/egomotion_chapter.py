@@ -52,10 +52,14 @@ THESIS_FRAMES = 269
 LABELS = {
     "es": "ES (median fitness)",
     "es-mean": "ES (mean fitness)",
-    "besl": "Besl–McKay ICP",
-    "zinsser": "Zinsser ICP",
-    "jost": "Jost multi-resolution ICP",
-    "chow": "Chow dynamic GA",
+    "besl-3d": "Besl–McKay ICP, full 3-D (the thesis's)",
+    "zinsser-3d": "Zinsser ICP, full 3-D (the thesis's)",
+    "jost-3d": "Jost multi-resolution ICP, full 3-D (the thesis's)",
+    "chow-3d": "Chow dynamic GA, full 3-D (the thesis's)",
+    "besl": "Besl–McKay ICP, planar (cinav's)",
+    "zinsser": "Zinsser ICP, planar (cinav's)",
+    "jost": "Jost multi-resolution ICP, planar (cinav's)",
+    "chow": "Chow dynamic GA, planar (cinav's)",
     "es-dense": "cinav: ES, fitness on the dense next cloud",
     "p2pl": "cinav: point-to-plane, constant velocity",
     "p2pl+odometry": "cinav: point-to-plane + odometry (MAP)",
@@ -63,9 +67,16 @@ LABELS = {
     "es-p2pl+odometry": "cinav: ES → point-to-plane + odometry",
     "p2pl+odometry+walls": "cinav: point-to-plane + odometry + wall heading (smoothed)",
 }
-THESIS_ROWS = ("es", "es-mean", "zinsser", "besl", "chow", "jost")
+PEERS_3D = ("zinsser-3d", "besl-3d", "chow-3d", "jost-3d")
+PLANAR_PEERS = ("zinsser", "besl", "chow", "jost")
+THESIS_ROWS = ("es", "es-mean", *PEERS_3D)
 CINAV_ROWS = ("es-dense", "p2pl", "p2pl+odometry", "es-p2pl+odometry", "p2pl+odometry+walls")
+MAIN_ROWS = (*THESIS_ROWS, *PLANAR_PEERS, *CINAV_ROWS)
+#: the rows of the other five walks: the thesis's (its ES and its peers in 3-D)
+OTHER_ROWS = ("es", "es-mean", *PEERS_3D)
 OTHER_WALKS = (("125", "ccw"), ("125", "zz"), ("126", "cw"), ("126", "ccw"), ("126", "zz"))
+TIMING_ROWS = ("es", "zinsser-3d", "besl-3d", "chow-3d", "jost-3d")
+QUICK_FRAMES = 50
 
 
 SEVENSCENES = ("tof", "7scenes_tsdf1000_seg0000_0699")
@@ -167,23 +178,30 @@ def _sensor_figures(walk: Any, seed: int) -> dict[str, Any]:
 
 
 OVERLAP_STRIDES = (1, 2, 3, 4, 5, 6)
+#: the capture model's turn increments of the turn experiment (degrees; the thesis profile: 17)
+TURN_INCREMENTS = (5.0, 10.0, 17.0, 25.0, 35.0, 45.0)
+QUICK_TURN_INCREMENTS = (10.0, 17.0, 35.0)
 
 
-def _overlap_experiment(
-    walk: Any, seed: int, frames: int | None = None
-) -> tuple[list[dict[str, Any]], Any]:
+def _med(a: np.ndarray) -> float | None:
+    return float(np.median(a)) if len(a) else None
+
+
+def _overlap_task(seed: int, frames: int | None) -> tuple[list[dict[str, Any]], dict]:
     """The failure mode of 3.3 as an experiment: the thesis's ES (median fitness, NG-100) on
-    every ``s``-th frame of the walk, ``s`` in :data:`OVERLAP_STRIDES`; per step, the share of
-    the next frame's points the previous one saw (:func:`~cinav.egomotion.overlap.frame_overlap`,
-    true motion) and the step's errors. Turn steps: a true turn of more than 5°. ``frames``:
-    use only the walk's first frames (the quick run: 36, the first corner included)."""
+    every ``s``-th frame of room 125's clockwise walk, ``s`` in :data:`OVERLAP_STRIDES`; per
+    step, the share of the next frame's points the previous one saw
+    (:func:`~cinav.egomotion.overlap.frame_overlap`, true motion) and the step's errors. Turn
+    steps: a true turn of more than 5°. ``frames``: use only the walk's first frames (the
+    quick run: 36, the first corner included). Returns the table's rows and the figure's
+    points."""
     from cinav.egomotion.overlap import frame_overlap, step_errors, true_steps
-    from cinav.viz.egomotion import overlap_figure
 
+    walk = simulate_tof_travel("125", "cw", seed, max_frames=frames, profile=WALK_PROFILE)
     rows: list[dict[str, Any]] = []
     points = {}
     for s in OVERLAP_STRIDES:
-        idx = np.arange(0, len(walk) if frames is None else min(frames, len(walk)), s)
+        idx = np.arange(0, len(walk), s)
         if len(idx) < 3:
             continue
         clouds = [walk.clouds_robot[i] for i in idx]
@@ -195,101 +213,246 @@ def _overlap_experiment(
             [frame_overlap(clouds[k], clouds[k + 1], steps[k]) for k in range(len(steps))]
         )
         turn = np.abs(steps[:, 2]) > 5.0
-
-        def med(a: np.ndarray) -> float | None:
-            return float(np.median(a)) if len(a) else None
-
         rows.append(
             {
                 "stride": s,
                 "steps": len(steps),
-                "step_mm": med(np.hypot(steps[:, 0], steps[:, 1])),
+                "step_mm": _med(np.hypot(steps[:, 0], steps[:, 1])),
                 "max_turn": float(np.abs(steps[:, 2]).max()),
-                "overlap": med(100 * ov),
-                "overlap_turn": med(100 * ov[turn]),
+                "overlap": _med(100 * ov),
+                "overlap_turn": _med(100 * ov[turn]),
                 "below_50": float(100 * np.mean(ov < 0.5)),
-                "trans_straight": med(trans[~turn]),
-                "trans_turn": med(trans[turn]),
-                "head_straight": med(np.abs(head[~turn])),
-                "head_turn": med(np.abs(head[turn])),
+                "trans_straight": _med(trans[~turn]),
+                "trans_turn": _med(trans[turn]),
+                "head_straight": _med(np.abs(head[~turn])),
+                "head_turn": _med(np.abs(head[turn])),
                 "mean_error": 1000 * est["mean_error_m"],
             }
         )
         points[f"every {s}"] = (ov, trans, np.abs(head))
-    return rows, overlap_figure(points)
+    return rows, points
+
+
+def _turn_task(seed: int, increments: tuple[float, ...]) -> tuple[list[dict[str, Any]], dict]:
+    """The failure mode of 3.3 against the turn increment: room 125's clockwise walk recorded
+    with the ``thesis`` profile but a frame after ``T`` degrees of turn (``T`` in
+    :data:`TURN_INCREMENTS`; the profile's 17° keeps ≥ 50 % overlap), up to three frames
+    after its first corner, and the thesis's ES on it. Per ``T``: the overlap and the ES's
+    heading error on the corner's steps, and the corner's turn error (estimated minus true
+    turn over the corner)."""
+    from dataclasses import replace
+
+    from cinav.egomotion.overlap import corner_spans, frame_overlap, step_errors, true_steps
+    from cinav.simulate.tof_walk import TOF_WALK_PROFILES, CaptureModel
+
+    base = TOF_WALK_PROFILES[WALK_PROFILE]
+    rows: list[dict[str, Any]] = []
+    points = {}
+    for T in increments:
+        cfg = replace(base, capture=replace(base.capture or CaptureModel(), max_turn_deg=T))
+        walk = simulate_tof_travel("125", "cw", seed, max_frames=60, config=cfg)
+        spans = corner_spans(walk.true_poses)
+        if not spans:
+            continue
+        a, b = spans[0]
+        n = min(b + 5, len(walk))  # frames up to three after the corner's last turning step
+        clouds = walk.clouds_robot[:n]
+        true = walk.true_poses[:n]
+        est = evaluate_planar_walk(clouds, true, walk.odometry[:n], ("es",), seed=seed)["es"]
+        trans, head = step_errors(est["poses"], true)
+        steps = true_steps(true)
+        ov = np.array(
+            [frame_overlap(clouds[k], clouds[k + 1], steps[k]) for k in range(len(steps))]
+        )
+        corner = slice(a, b + 1)
+        est_steps = true_steps(est["poses"])
+        rows.append(
+            {
+                "increment": T,
+                "corner_steps": b - a + 1,
+                "max_turn": float(np.abs(steps[corner, 2]).max()),
+                "overlap_turn": _med(100 * ov[corner]),
+                "min_overlap": float(100 * ov[corner].min()),
+                "head_turn": _med(np.abs(head[corner])),
+                "trans_turn": _med(trans[corner]),
+                "true_turn": float(steps[corner, 2].sum()),
+                "turn_error": float(est_steps[corner, 2].sum() - steps[corner, 2].sum()),
+            }
+        )
+        points[f"turn ≤ {T:g}°"] = (ov[corner], trans[corner], np.abs(head[corner]))
+    return rows, points
+
+
+def _codebook_task(seed: int, n400: int, n_brute: int) -> dict[str, Any]:
+    """Table 3.2's other columns: the thesis's rows with 400 codevectors on the walk's first
+    ``n400`` frames, and the ES without and with a kd-tree on its first ``n_brute``."""
+    walk = simulate_tof_travel(
+        "125", "cw", seed, max_frames=max(n400, n_brute), profile=WALK_PROFILE
+    )
+    sub = slice(0, n400)
+    res400 = evaluate_planar_walk(
+        walk.clouds_robot[sub],
+        walk.true_poses[sub],
+        walk.odometry[sub],
+        TIMING_ROWS,
+        codebook=400,
+        seed=seed,
+    )
+    backends = {}
+    for label, backend in (("es (no kd-tree)", "bruteforce"), ("es (kd-tree)", "numpy")):
+        b = evaluate_planar_walk(
+            walk.clouds_robot[:n_brute],
+            walk.true_poses[:n_brute],
+            walk.odometry[:n_brute],
+            ("es",),
+            seed=seed,
+            overrides={"es_backend": backend},
+        )["es"]
+        backends[label] = (b["seconds"] - b["codebook_seconds"]) / n_brute
+    return {"res400": res400, "backends": backends}
 
 
 def _errors_along(poses: np.ndarray, true: np.ndarray) -> np.ndarray:
     return np.linalg.norm(np.asarray(poses)[:, :2] - true[:, :2], axis=1) / 1000.0
 
 
+def _claim_rows(merged: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
+    from cinav.egomotion.walks import thesis_claims
+
+    out = []
+    for key, res in merged.items():
+        c = thesis_claims(res)
+        rows = res["rows"]
+
+        def mark(ok: bool | None) -> str:
+            return "–" if ok is None else ("✓" if ok else "✗")
+
+        out.append(
+            {
+                "walk": key.split("/")[0],
+                "frames": res["frames"],
+                "odo_mean": 1000 * rows["odometry"]["mean_error_m"],
+                "es_mean": 1000 * rows["es"]["mean_error_m"],
+                "mean_ratio": f"{c['mean_ratio']:.2f} {mark(c['mean_ok'])}",
+                "final_ratio": f"{c['final_ratio']:.2f} {mark(c['final_ok'])}",
+                "best_peer": (
+                    None
+                    if c["best_peer"] is None
+                    else f"{LABELS[c['best_peer']].split(',')[0]} "
+                    f"{1000 * rows[c['best_peer']]['mean_error_m']:.0f}"
+                ),
+                "below_peers": mark(c["below_peers"]),
+                "worst_corner": (
+                    None
+                    if c["worst_corner_deg"] is None
+                    else f"{c['worst_corner_deg']:.0f}° {mark(c['corners_ok'])}"
+                ),
+                "claims": c,
+            }
+        )
+    return out
+
+
+def _walk_runs(seed: int, quick: bool) -> list[Any]:
+    """The walks of table 3.1 as :class:`~cinav.egomotion.walks.WalkRun` pieces of work:
+    room 125 clockwise with every row (in three pieces, so that two cores share them), the
+    other five walks with the thesis's rows (ES, 3-D peers)."""
+    from cinav.egomotion.walks import WalkRun
+
+    if quick:
+        return [WalkRun("125", "cw", seed, MAIN_ROWS, max_frames=QUICK_FRAMES)]
+    runs = [
+        WalkRun("125", "cw", seed, THESIS_ROWS[:2] + PLANAR_PEERS + ("es-dense",)),
+        WalkRun("125", "cw", seed, PEERS_3D),
+        WalkRun("125", "cw", seed, tuple(r for r in CINAV_ROWS if r != "es-dense")),
+    ]
+    for room, path in OTHER_WALKS:
+        runs.append(WalkRun(room, path, seed, OTHER_ROWS[:2]))
+        runs.append(WalkRun(room, path, seed, OTHER_ROWS[2:]))
+    return runs
+
+
 def run_egomotion_chapter(
     *, seed: int = 0, quick: bool = False, data_dir: Path | None = None
 ) -> ChapterResult:
     """Simulate the walks, run every method, and regenerate tables 3.1, 3.2 and figures
-    3.2–3.6 and 3.8–3.11. ``quick``: the first 50 frames of room 125 CW, 400 codevectors
-    and the brute-force ES on 10 frames, no other walks. ``data_dir``: the real-data root
-    (``--data``); with the 7-Scenes sequence under it, its APE on the SR-3000 grid is
-    added."""
+    3.2–3.6 and 3.8–3.11, the thesis's claims on the six walks, and the experiments of
+    3.3's failure mode. ``quick``: the first 50 frames of room 125 CW, 400 codevectors on
+    6 frames and the brute-force ES on 10, no other walks. ``data_dir``: the real-data root
+    (``--data``); with the 7-Scenes sequence under it, its APE on the SR-3000 grid is added.
+
+    The independent pieces (the walks, the experiments) run in one spawned process per
+    core (:func:`cinav._parallel.run_tasks`); each is seeded, so the numbers do not depend
+    on the number of cores, only the times do.
+    """
+    from cinav._parallel import run_tasks
+    from cinav.egomotion.walks import evaluate_walk, merge_runs, run_cost
     from cinav.viz import png_bytes
-    from cinav.viz.egomotion import error_figure, path_figure
+    from cinav.viz.egomotion import error_figure, overlap_figure, path_figure
 
     t0 = time.perf_counter()
-    max_frames = 50 if quick else None
-    walk = simulate_tof_travel("125", "cw", seed, max_frames=max_frames, profile=WALK_PROFILE)
-    n = len(walk)
-    true, odo = walk.true_poses, walk.odometry
-    rows = THESIS_ROWS + CINAV_ROWS
-    main = evaluate_planar_walk(walk.clouds_robot, true, odo, rows, seed=seed)
+    n400 = 6 if quick else 30
+    n_brute = 10 if quick else 20
+    runs = _walk_runs(seed, quick)
+    tasks: list[tuple[Any, tuple]] = [(evaluate_walk, (r,)) for r in runs]
+    costs = [run_cost(r) for r in runs]
+    tasks += [
+        (_overlap_task, (seed, 36 if quick else None)),
+        (_turn_task, (seed, QUICK_TURN_INCREMENTS if quick else TURN_INCREMENTS)),
+        (_codebook_task, (seed, n400, n_brute)),
+    ]
+    costs += [40.0, 25.0, 40.0]
+    order = sorted(range(len(tasks)), key=lambda i: -costs[i])
+    out = run_tasks(tasks, workers=1 if quick else None, order=order)
+    walks = merge_runs(out[: len(runs)])
+    (overlap_rows, overlap_pts), (turn_rows, turn_pts), cb = out[len(runs) :]
+    main_key = f"125cw/{seed}"
+    main = walks[main_key]["rows"]
+    true, odo = walks[main_key]["true"], walks[main_key]["odometry"]
+    n = walks[main_key]["frames"]
 
     # table 3.1
     t31 = []
-    for name in ("odometry", *rows):
+    for name in ("odometry", *MAIN_ROWS):
         r = main[name]
+        corners = r["corners"]
         row = {
             "method": LABELS.get(name, name),
             "mean": 1000 * r["mean_error_m"],
             "acc": 1000 * r["accumulated_error_m"],
             "final": 1000 * r["final_error_m"],
             "ate": 1000 * r["ate_rmse_m"],
+            "corner": max((abs(c["heading_error"]) for c in corners), default=None),
             "degenerate": r["degenerate_frames"],
         }
-        if name in THESIS_TABLE_3_1:
-            row["t_mean"], row["t_acc"], row["t_final"] = THESIS_TABLE_3_1[name]
+        thesis_name = name.removesuffix("-3d") if name in PEERS_3D else name
+        if name not in PLANAR_PEERS and thesis_name in THESIS_TABLE_3_1:
+            row["t_mean"], row["t_acc"], row["t_final"] = THESIS_TABLE_3_1[thesis_name]
         t31.append(row)
+    claims = _claim_rows(walks)
 
-    # table 3.2: times with 100 and 400 codevectors, ES with and without a kd-tree
-    n400 = 10 if quick else n
-    sub = slice(0, n400)
-    timing_rows = ("es", "zinsser", "besl", "chow", "jost")
-    res400 = evaluate_planar_walk(
-        walk.clouds_robot[sub], true[sub], odo[sub], timing_rows, codebook=400, seed=seed
-    )
-    n_brute = min(n, 10 if quick else 20)
-    backends = {}
-    for label, backend in (("es (no kd-tree)", "bruteforce"), ("es (kd-tree)", "numpy")):
-        b = evaluate_planar_walk(
-            walk.clouds_robot[:n_brute],
-            true[:n_brute],
-            odo[:n_brute],
-            ("es",),
-            seed=seed,
-            overrides={"es_backend": backend},
-        )
-        backends[label] = b["es"]["seconds"] / n_brute
+    # table 3.2: registration times (the thesis's exclude the codebooks), and the codebooks
+    res400, backends = cb["res400"], cb["backends"]
+
+    def reg(r: dict[str, Any], frames: int) -> float:
+        return (r["seconds"] - r["codebook_seconds"]) / frames
+
     t32 = []
     for name in ("besl", "chow", "es (no kd-tree)", "es (kd-tree)", "es", "jost", "zinsser"):
         if name in backends:
             per100, per400 = backends[name], None
         else:
-            per100 = main[name]["seconds"] / n
-            per400 = res400[name]["seconds"] / n400
+            row_name = name if name == "es" else f"{name}-3d"
+            per100 = reg(main[row_name], n)
+            per400 = reg(res400[row_name], n400)
         th = THESIS_TABLE_3_2.get("es" if name == "es (kd-tree)" else name, (None, None))
         if name == "es":
             th = (None, None)
         t32.append(
             {
-                "method": "es (cinav's numba grid search)" if name == "es" else name,
+                "method": {"es": "es (cinav's numba grid search)"}.get(
+                    name, name if name.startswith("es") else f"{name} (3-D)"
+                ),
                 "s100": per100 * THESIS_FRAMES,
                 "s400": None if per400 is None else per400 * THESIS_FRAMES,
                 "t100": th[0],
@@ -297,6 +460,16 @@ def run_egomotion_chapter(
                 "ms100": 1000 * per100,
             }
         )
+    ng100 = main["es"]["codebook_seconds"] / n
+    ng400 = res400["es"]["codebook_seconds"] / n400
+    t32.append(
+        {
+            "method": "Neural Gas codebook of one frame (floor projection; not in the thesis's)",
+            "s100": ng100 * THESIS_FRAMES,
+            "s400": ng400 * THESIS_FRAMES,
+            "ms100": 1000 * ng100,
+        }
+    )
     for name in CINAV_ROWS:
         t32.append(
             {
@@ -306,20 +479,9 @@ def run_egomotion_chapter(
             }
         )
 
-    # other walks (full mode)
-    others: dict[str, Any] = {}
-    if not quick:
-        for room, path in OTHER_WALKS:
-            w = simulate_tof_travel(room, path, seed, profile=WALK_PROFILE)
-            res = evaluate_planar_walk(
-                w.clouds_robot, w.true_poses, w.odometry, ("es", *CINAV_ROWS), seed=seed
-            )
-            others[f"{room}{path}"] = {
-                k: {kk: vv for kk, vv in v.items() if kk != "poses"} for k, v in res.items()
-            }
-
     # figures 3.8-3.11 (and cinav's paths)
     P = {k: v["poses"] for k, v in main.items() if "poses" in v}
+    sub = slice(0, n400)
     figs = {
         "figure_3_8_es_median_mean.png": path_figure(
             [
@@ -340,22 +502,16 @@ def run_egomotion_chapter(
         "figure_3_10_es_vs_peers.png": path_figure(
             [
                 (
-                    "Fig. 3.10: ES and the thesis's peers",
-                    {
-                        "true": true,
-                        "ES": P["es"],
-                        "Zinsser": P["zinsser"],
-                        "Besl": P["besl"],
-                        "Jost": P["jost"],
-                        "Chow": P["chow"],
-                    },
+                    "Fig. 3.10: ES and the thesis's peers (full 3-D)",
+                    {"true": true, "ES": P["es"]}
+                    | {LABELS[k].split(",")[0]: P[k] for k in PEERS_3D},
                 )
             ]
         ),
         "figure_3_11_error_along_path.png": error_figure(
             "Fig. 3.11: position error along the path",
             {"odometry": _errors_along(odo, true)}
-            | {LABELS[k]: _errors_along(P[k], true) for k in ("es", *THESIS_ROWS[2:], *CINAV_ROWS)},
+            | {LABELS[k]: _errors_along(P[k], true) for k in ("es", *PEERS_3D, *CINAV_ROWS)},
         ),
         "cinav_paths.png": path_figure(
             [
@@ -365,22 +521,30 @@ def run_egomotion_chapter(
                 )
             ]
         ),
+        "es_error_vs_overlap.png": overlap_figure(overlap_pts),
+        "es_error_vs_turn_increment.png": overlap_figure(turn_pts),
     }
-    figs |= _sensor_figures(walk, seed)
-    overlap_rows, figs["es_error_vs_overlap.png"] = _overlap_experiment(
-        walk, seed, 36 if quick else None
-    )
+    sensor_walk = simulate_tof_travel("125", "cw", seed, max_frames=40, profile=WALK_PROFILE)
+    figs |= _sensor_figures(sensor_walk, seed)
     figures = {k: png_bytes(f) for k, f in figs.items()}
     real = _real_depth(seed, quick, data_dir)
 
+    others: dict[str, Any] = {}
+    for key, res in walks.items():
+        if key != main_key:
+            others[res["walk"]] = {
+                k: {kk: vv for kk, vv in v.items() if kk != "poses"} for k, v in res["rows"].items()
+            }
     results: dict[str, Any] = {
         "walk": {"room": "125", "path": "cw", "frames": n, "seed": seed, "profile": WALK_PROFILE},
         "table_3_1": t31,
         "table_3_2": t32,
-        "paths": {k: v["poses"].tolist() for k, v in main.items() if "poses" in v}
+        "claims": [{k: v for k, v in c.items()} for c in claims],
+        "paths": {k: v.tolist() for k, v in P.items()}
         | {"true": true.tolist(), "odometry": odo.tolist()},
         "other_walks": others,
         "overlap": overlap_rows,
+        "turn_increment": turn_rows,
         "real_depth": real,
         "seconds": time.perf_counter() - t0,
     }
@@ -394,10 +558,15 @@ def run_egomotion_chapter(
         "odometry row matches the thesis by construction on average, and one seed's walk "
         "may differ from it by ±1.9 m in mean error). Errors in mm against the true path, "
         "unaligned, from the first frame (table 3.1's definitions; the thesis measured "
-        "against its nominal path); ATE after a rigid alignment. Thesis: its own recorded "
-        "269-frame walk in the real room 125 — different data, shown for scale. The peers "
-        "(Besl, Zinsser, Jost, Chow) run planar (Δx, Δy, Δθ) here; the thesis ran them in "
-        "full 3-D and explains their divergence by it (3.3).",
+        "against its nominal path); ATE after a rigid alignment; corner: the largest heading "
+        "error three frames after a corner (figure 3.8: does the path turn?). Thesis: its "
+        "own recorded 269-frame walk in the real room 125 — different data, shown for scale. "
+        "Every method registers the same Neural Gas codebooks (fitted once per frame). The "
+        "peers run in full 3-D (6 DoF on 3-D codebooks) as the thesis ran them, which it "
+        "gives as the cause of their divergence (3.3: tilts of the camera mount or of the "
+        "robot when it accelerates); the simulated camera is mounted exactly and never "
+        "tilts, so that cause is absent here. The planar rows (Δx, Δy, Δθ on the codebooks' "
+        "floor projection, as the ES) are cinav's, not the thesis's.",
         "",
         "### Table 3.1: path errors (mm)",
         "",
@@ -409,6 +578,7 @@ def run_egomotion_chapter(
                 ("acc", "accumulated"),
                 ("final", "final"),
                 ("ate", "ATE"),
+                ("corner", "worst corner (°)"),
                 ("degenerate", "degenerate frames"),
                 ("t_mean", "thesis mean"),
                 ("t_acc", "thesis acc."),
@@ -416,13 +586,37 @@ def run_egomotion_chapter(
             ],
         ),
         "",
+        "### The thesis's claims for its ES, walk by walk",
+        "",
+        "3.3 and table 3.1: the ES ends closer than odometry (thesis: final 0.74 × "
+        "odometry's) with a mean error near odometry's (1.14 ×), beats every peer, and "
+        "figure 3.8's path keeps the shape of the true one. Checked here as: ES mean ≤ 1.5 × "
+        "odometry's, final ≤ odometry's, mean below the best of the four 3-D peers, heading "
+        "error ≤ 10° after each corner. `benchmarks/table_3_1.py` runs the same check on "
+        "seeds 0–2 (benchmarks/NOTES.md).",
+        "",
+        table(
+            claims,
+            [
+                ("walk", "walk"),
+                ("frames", "frames"),
+                ("odo_mean", "odometry mean"),
+                ("es_mean", "ES mean"),
+                ("mean_ratio", "ES / odometry mean (≤ 1.5)"),
+                ("final_ratio", "ES / odometry final (≤ 1)"),
+                ("best_peer", "best 3-D peer (mean)"),
+                ("below_peers", "ES below peers"),
+                ("worst_corner", "worst corner (≤ 10°)"),
+            ],
+        ),
+        "",
         f"### Table 3.2: times (s) for {THESIS_FRAMES} frames",
         "",
-        f"Ours: measured per frame on {n} frames (400 codevectors: {n400} frames; the ES with "
-        f"scipy's kd-tree and without one (brute-force nearest neighbours): {n_brute} frames) "
-        "and scaled to "
-        f"{THESIS_FRAMES} frames, Neural Gas fitting included; the thesis's Matlab times "
-        "exclude it.",
+        f"Ours: the registrations, measured per frame on {n} frames (400 codevectors: {n400} "
+        f"frames; the ES with scipy's kd-tree and without one (brute-force nearest "
+        f"neighbours): {n_brute} frames) and scaled to {THESIS_FRAMES} frames. Like the "
+        "thesis's Matlab times they exclude the Neural Gas fits, given on their own row; "
+        "cinav's rows include everything.",
         "",
         table(
             t32,
@@ -448,6 +642,9 @@ def run_egomotion_chapter(
                         "mean": 1000 * r["mean_error_m"],
                         "final": 1000 * r["final_error_m"],
                         "ate": 1000 * r["ate_rmse_m"],
+                        "corner": max(
+                            (abs(c["heading_error"]) for c in r["corners"]), default=None
+                        ),
                     }
                 )
         lines += [
@@ -461,6 +658,7 @@ def run_egomotion_chapter(
                     ("mean", "mean"),
                     ("final", "final"),
                     ("ate", "ATE"),
+                    ("corner", "worst corner (°)"),
                 ],
             ),
             "",
@@ -504,6 +702,26 @@ def run_egomotion_chapter(
                 ("head_straight", "heading err. straight (°)"),
                 ("head_turn", "heading err. turns (°)"),
                 ("mean_error", "path mean error (mm)"),
+            ],
+        ),
+        "",
+        "The same against the capture's turn increment: the walk recorded with a frame after "
+        "T degrees of turn (the `thesis` profile: 17°) up to three frames after its first "
+        "corner; the ES's errors on the corner's steps, and the corner's turn error (the "
+        "estimated turn over the corner minus the true one).",
+        "",
+        table(
+            turn_rows,
+            [
+                ("increment", "turn increment T (°)"),
+                ("corner_steps", "corner steps"),
+                ("max_turn", "largest turn (°)"),
+                ("overlap_turn", "overlap at turns (%)"),
+                ("min_overlap", "least overlap (%)"),
+                ("trans_turn", "trans. err. turns (mm)"),
+                ("head_turn", "heading err. turns (°)"),
+                ("true_turn", "true corner turn (°)"),
+                ("turn_error", "corner turn error (°)"),
             ],
         ),
         "",
