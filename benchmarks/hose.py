@@ -9,6 +9,11 @@
 3. Radio (Algorithm C.1): 10 000 commands round robin to 3 robots under 30 % packet loss (and
    again with 5 % corruption and the CRC field): no command executed twice or by the wrong
    robot; commands lost.
+4. Stage CPU time (issue 19): render, perceive and 20 physics steps per 10 Hz frame on the
+   perception frames, in CPU time (less sensitive to other processes than wall time), the
+   compiled physics step beside its numpy twin (same set-points, the largest difference of the
+   hose nodes reported); the real-time factor those stages allow (goal ≥ 10×). The closed-loop
+   tables keep their accuracy rows (goal rate, loops, curvature error).
 
     python benchmarks/hose.py [--quick] [--json PATH] [--seed N]
 """
@@ -23,7 +28,16 @@ from typing import Any
 import cv2
 import numpy as np
 
-from _common import load_note, machine_info, make_parser, print_machine, print_table, write_json
+from _common import (
+    load_note,
+    machine_info,
+    make_parser,
+    measure_peaks,
+    print_machine,
+    print_peaks,
+    print_table,
+    write_json,
+)
 from cinav.hose.camera import OverheadCamera, render
 from cinav.hose.episode import EpisodeConfig, run_episodes
 from cinav.hose.perception import perceive, true_curvature
@@ -201,6 +215,90 @@ def perception(seed: int, quick: bool) -> dict[str, Any]:
     return out
 
 
+def stage_cpu(seed: int, quick: bool) -> dict[str, Any]:
+    """CPU ms per 10 Hz frame of render, perceive and physics; physics numba vs numpy twin."""
+    cam = OverheadCamera()
+    per_start = 8 if quick else 15
+    states = _frames_along(seed, 3 if quick else 6, per_start)
+    rng = np.random.default_rng(seed)
+    render(states[0], cam, rng=rng)  # warm-up
+
+    def cpu(fn, repeats: int = 3) -> float:
+        """Best CPU time of ``repeats`` calls (other processes inflate the others)."""
+        best = np.inf
+        for _ in range(repeats):
+            t0 = time.process_time()
+            fn()
+            best = min(best, time.process_time() - t0)
+        return best
+
+    images = [render(st, cam, rng=rng) for st in states]
+    t_render = cpu(lambda: [render(st, cam, rng=rng) for st in states])
+    perceive(images[0], None, cam)
+
+    def perceive_all() -> None:
+        previous = None
+        for i, img in enumerate(images):
+            previous = perceive(img, None if i % per_start == 0 else previous, cam)
+
+    t_perceive = cpu(perceive_all)
+    steps_per_frame = round(0.1 / PhysicsParams().dt)
+    sp = np.array([[0.06, 0.0], [0.04, 0.0], [0.02, 0.0]])
+    physics_ms: dict[str, float] = {}
+    finals: dict[str, np.ndarray] = {}
+    for backend in ("numba", "numpy"):
+        start = random_start(np.random.default_rng((seed, 7, 0)))
+        HoseSimulator(start, random_state=0, backend=backend).step(sp, 2)  # compile / load
+        steps = len(states) * steps_per_frame
+        sims: list[HoseSimulator] = []
+
+        def drive(backend: str = backend, start=start, steps: int = steps, sims=sims) -> None:
+            sims.append(HoseSimulator(start, random_state=0, backend=backend))
+            sims[-1].step(sp, steps)
+
+        physics_ms[backend] = 1e3 * cpu(drive) / len(states)
+        finals[backend] = sims[-1].state.hose
+    n = len(states)
+    out = {
+        "frames": n,
+        "render_cpu_ms": 1e3 * t_render / n,
+        "perceive_cpu_ms": 1e3 * t_perceive / n,
+        "physics_cpu_ms": physics_ms,
+        "physics_twin_max_diff_m": float(np.abs(finals["numba"] - finals["numpy"]).max()),
+    }
+    total = out["render_cpu_ms"] + out["perceive_cpu_ms"] + physics_ms["numba"]
+    out["stages_cpu_ms"] = total
+    out["realtime_factor_cpu"] = 100.0 / total
+    print_table(
+        f"Stage CPU time per 10 Hz frame ({n} frames, {steps_per_frame} physics steps a frame)",
+        ["stage", "cpu ms/frame"],
+        [
+            ["render", f"{out['render_cpu_ms']:.2f}"],
+            ["perceive", f"{out['perceive_cpu_ms']:.2f}"],
+            ["physics (numba step)", f"{physics_ms['numba']:.2f}"],
+            ["  peer: physics (numpy twin)", f"{physics_ms['numpy']:.2f}"],
+            ["render + perceive + physics", f"{total:.2f}"],
+            ["real-time factor these stages allow", f"{out['realtime_factor_cpu']:.1f}×"],
+        ],
+        notes=[
+            f"numba vs numpy step: {physics_ms['numpy'] / physics_ms['numba']:.1f}× faster, "
+            f"hose nodes {out['physics_twin_max_diff_m']:.1e} m apart after "
+            f"{n * steps_per_frame} steps",
+            "control + radio + firmware (about 0.7 ms a frame) come on top; see the closed loop",
+        ],
+    )
+    out["goals"] = [
+        _goal(
+            "stage CPU real-time factor (issue 19)",
+            out["realtime_factor_cpu"],
+            10.0,
+            at_least=True,
+            unit="×",
+        ),
+    ]
+    return out
+
+
 def radio(seed: int, n_commands: int = 10_000) -> dict[str, Any]:
     ids = (1, 2, 3)
     rows, results, goals = [], {}, []
@@ -279,11 +377,15 @@ def main() -> None:
     load = list(os.getloadavg()) if hasattr(os, "getloadavg") else None
     info = machine_info()
     print_machine(info)
+    peaks = measure_peaks(("add_max64", "stream"), quick=args.quick)
+    print_peaks(peaks)
     payload = {
         "benchmark": "hose",
         "seed": args.seed,
         "quick": args.quick,
         "machine": info,
+        "machine_peaks": peaks,
+        "stage_cpu": stage_cpu(args.seed, args.quick),
         "perception": perception(args.seed, args.quick),
         "radio": radio(args.seed),
         "closed_loop": closed_loop(args.seed, args.quick),
@@ -295,13 +397,14 @@ def main() -> None:
         ),
     }
     goals = (
-        payload["closed_loop"]["goals"]
+        payload["stage_cpu"]["goals"]
+        + payload["closed_loop"]["goals"]
         + payload["closed_loop_first_physics"]["goals"]
         + payload["perception"]["goals"]
         + payload["radio"]["goals"]
     )
     print_table(
-        "Goals of issue 7",
+        "Goals of issues 7 and 19",
         ["goal", "measured", "limit", "status"],
         [[g["goal"], f"{g['measured']:.4g}", f"{g['limit']:g}", g["status"]] for g in goals],
     )
