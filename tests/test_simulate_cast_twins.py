@@ -45,12 +45,17 @@ def test_rays_all_round_are_not_culled():
     rng = np.random.default_rng(3)
     d = rng.normal(size=(500, 3))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
-    assert rooms._bounding_planes(d).shape == (0, 3)
+    assert rooms._tile_planes(d, 1, len(d), 0, 1, 0, len(d)).shape == (0, 3)
     _same(np.array([3.0, 4.0, 1.0]), d, room("125").table())
+    _same(np.array([3.0, 4.0, 1.0]), d.reshape(20, 25, 3), room("125").table())
 
 
-def test_bounding_planes_hold_every_ray():
+@numba_only
+def test_tile_planes_hold_every_ray_of_the_tile():
     rays = pixel_rays().reshape(-1, 3)
-    planes = rooms._bounding_planes(rays)
+    planes = rooms._tile_planes(rays, 144, 176, 16, 32, 160, 176)
     assert planes.shape == (5, 3)
-    assert (rays @ planes.T >= 0).all()
+    tile = pixel_rays()[16:32, 160:176].reshape(-1, 3)
+    assert (tile @ planes.T > 0).all()
+    # and they cut: some rays outside the tile lie beyond a plane
+    assert (rays @ planes.T < 0).any()

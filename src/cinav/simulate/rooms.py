@@ -189,36 +189,8 @@ class CastResult:
 T_MIN = 1e-6
 #: metres a rectangle's corners must lie beyond a bounding plane of the rays to be skipped
 _CULL_MARGIN = 1e-6
-
-
-def _bounding_planes(dirs: np.ndarray) -> np.ndarray:
-    """Normals ``n`` (k, 3) with ``d·n ≥ 0`` for every ray ``d``: the view frustum's sides.
-
-    Around the mean direction ``f`` the rays' slopes ``d·e/d·f`` on two axes ``e ⊥ f`` lie in
-    [lo, hi]; ``hi·f − e`` and ``e − lo·f`` bound them, ``f`` itself is the plane behind the
-    camera. The slopes are widened a little so that rounding never puts a ray outside. With
-    rays not all in front of one plane (a field of view of 180° or more) there are none.
-    """
-    if len(dirs) == 0:
-        return np.zeros((0, 3))
-    f = dirs.mean(axis=0)
-    norm = float(np.linalg.norm(f))
-    if not norm > 0:
-        return np.zeros((0, 3))
-    f = f / norm
-    along = dirs @ f
-    if not (along > 1e-3).all():
-        return np.zeros((0, 3))
-    helper = np.array([1.0, 0.0, 0.0]) if abs(f[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    e1 = np.cross(f, helper)
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(f, e1)
-    planes = [f]
-    for e in (e1, e2):
-        slope = (dirs @ e) / along
-        pad = 1e-9 + 1e-9 * float(np.abs(slope).max())
-        planes += [(slope.max() + pad) * f - e, e - (slope.min() - pad) * f]
-    return np.ascontiguousarray(planes)
+#: side (rays) of the tiles the compiled caster culls the rectangles for
+_TILE = 16
 
 
 def cast_numpy(origin: np.ndarray, dirs: np.ndarray, table: np.ndarray) -> tuple:
@@ -250,40 +222,108 @@ def cast_numpy(origin: np.ndarray, dirs: np.ndarray, table: np.ndarray) -> tuple
 
 if HAVE_NUMBA:
 
-    @njit(parallel=True, cache=True)
-    def _cast_numba(origin, dirs, table, planes, best, cosb, idx):  # pragma: no cover - compiled
-        n = dirs.shape[0]
-        m = table.shape[0]
-        # rectangles wholly outside one of the half-spaces that hold every ray (``planes``,
-        # through the origin) cannot be hit by any ray: they are skipped. All four corners
-        # beyond a plane by a margin puts every point of the rectangle beyond it.
-        live = np.empty(m, np.int64)
-        n_live = 0
-        for j in range(m):
-            out = False
-            for k in range(planes.shape[0]):
-                if out:
+    @njit(cache=True)
+    def _outside(table, j, origin, planes):  # pragma: no cover - compiled
+        """Whether rectangle ``j`` lies wholly beyond one of ``planes`` (normals through the
+        origin): all four corners beyond it by a margin put every point of it beyond."""
+        for k in range(planes.shape[0]):
+            far = True
+            for c in range(4):
+                px = table[j, P0] - origin[0]
+                py = table[j, P0 + 1] - origin[1]
+                pz = table[j, P0 + 2] - origin[2]
+                if c == 1 or c == 3:
+                    px += table[j, U]
+                    py += table[j, U + 1]
+                    pz += table[j, U + 2]
+                if c == 2 or c == 3:
+                    px += table[j, V]
+                    py += table[j, V + 1]
+                    pz += table[j, V + 2]
+                if px * planes[k, 0] + py * planes[k, 1] + pz * planes[k, 2] > -_CULL_MARGIN:
+                    far = False
                     break
-                far = True
-                for c in range(4):
-                    px = table[j, P0] - origin[0]
-                    py = table[j, P0 + 1] - origin[1]
-                    pz = table[j, P0 + 2] - origin[2]
-                    if c == 1 or c == 3:
-                        px += table[j, U]
-                        py += table[j, U + 1]
-                        pz += table[j, U + 2]
-                    if c == 2 or c == 3:
-                        px += table[j, V]
-                        py += table[j, V + 1]
-                        pz += table[j, V + 2]
-                    if px * planes[k, 0] + py * planes[k, 1] + pz * planes[k, 2] > -_CULL_MARGIN:
-                        far = False
-                        break
-                out = far
-            if not out:
-                live[n_live] = j
-                n_live += 1
+            if far:
+                return True
+        return False
+
+    @njit(cache=True)
+    def _tile_planes(dirs, rows, cols, r0, r1, c0, c1):  # pragma: no cover - compiled
+        """Normals ``n`` (k, 3) with ``d·n ≥ 0`` for every ray ``d`` of one tile.
+
+        Around the rays' mean direction ``f`` their slopes ``d·e/d·f`` on two axes ``e ⊥ f``
+        lie in [lo, hi]; ``hi·f − e`` and ``e − lo·f`` bound them and ``f`` itself is the
+        plane behind the camera. The slopes are widened a little so that rounding never puts a
+        ray outside. None (shape (0, 3)) when the rays do not all lie in front of one plane.
+        """
+        f0 = 0.0
+        f1 = 0.0
+        f2 = 0.0
+        for r in range(r0, r1):
+            for c in range(c0, c1):
+                i = r * cols + c
+                f0 += dirs[i, 0]
+                f1 += dirs[i, 1]
+                f2 += dirs[i, 2]
+        norm = np.sqrt(f0 * f0 + f1 * f1 + f2 * f2)
+        if not norm > 0.0:
+            return np.zeros((0, 3))
+        f0 /= norm
+        f1 /= norm
+        f2 /= norm
+        # e1 = f × helper, e2 = f × e1
+        if abs(f0) < 0.9:
+            h0, h1, h2 = 1.0, 0.0, 0.0
+        else:
+            h0, h1, h2 = 0.0, 1.0, 0.0
+        a0 = f1 * h2 - f2 * h1
+        a1 = f2 * h0 - f0 * h2
+        a2 = f0 * h1 - f1 * h0
+        na = np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        a0 /= na
+        a1 /= na
+        a2 /= na
+        b0 = f1 * a2 - f2 * a1
+        b1 = f2 * a0 - f0 * a2
+        b2 = f0 * a1 - f1 * a0
+        lo1 = np.inf
+        hi1 = -np.inf
+        lo2 = np.inf
+        hi2 = -np.inf
+        for r in range(r0, r1):
+            for c in range(c0, c1):
+                i = r * cols + c
+                along = dirs[i, 0] * f0 + dirs[i, 1] * f1 + dirs[i, 2] * f2
+                if not along > 1e-3:
+                    return np.zeros((0, 3))
+                s1 = (dirs[i, 0] * a0 + dirs[i, 1] * a1 + dirs[i, 2] * a2) / along
+                s2 = (dirs[i, 0] * b0 + dirs[i, 1] * b1 + dirs[i, 2] * b2) / along
+                lo1 = min(lo1, s1)
+                hi1 = max(hi1, s1)
+                lo2 = min(lo2, s2)
+                hi2 = max(hi2, s2)
+        planes = np.empty((5, 3))
+        planes[0, 0], planes[0, 1], planes[0, 2] = f0, f1, f2
+        pad1 = 1e-9 + 1e-9 * max(abs(lo1), abs(hi1))
+        pad2 = 1e-9 + 1e-9 * max(abs(lo2), abs(hi2))
+        for q, (e0, e1_, e2_, lo, hi, pad) in enumerate(
+            ((a0, a1, a2, lo1, hi1, pad1), (b0, b1, b2, lo2, hi2, pad2))
+        ):
+            planes[1 + 2 * q, 0] = (hi + pad) * f0 - e0
+            planes[1 + 2 * q, 1] = (hi + pad) * f1 - e1_
+            planes[1 + 2 * q, 2] = (hi + pad) * f2 - e2_
+            planes[2 + 2 * q, 0] = e0 - (lo - pad) * f0
+            planes[2 + 2 * q, 1] = e1_ - (lo - pad) * f1
+            planes[2 + 2 * q, 2] = e2_ - (lo - pad) * f2
+        return planes
+
+    @njit(parallel=True, cache=True)
+    def _cast_numba(origin, dirs, table, rows, cols, best, cosb, idx):  # pragma: no cover
+        # The rays are an image of rows × cols (a flat list is one row). They are cast in
+        # tiles of _TILE × _TILE: a rectangle wholly outside the planes that bound a tile's
+        # rays cannot be hit by any of them and is skipped for that tile. The rest are tried
+        # in table order, as in the twin, so ties between rectangles resolve the same way.
+        m = table.shape[0]
         # w = p0 − origin and num = w·n depend on the rectangle only: once per call, not per
         # ray (the same operations in the same order as the twin, so the same bits)
         w = np.empty((m, 3))
@@ -293,38 +333,54 @@ if HAVE_NUMBA:
             w[j, 1] = table[j, P0 + 1] - origin[1]
             w[j, 2] = table[j, P0 + 2] - origin[2]
             num[j] = w[j, 0] * table[j, N] + w[j, 1] * table[j, N + 1] + w[j, 2] * table[j, N + 2]
-        for i in numba.prange(n):
-            d0, d1, d2 = dirs[i, 0], dirs[i, 1], dirs[i, 2]
-            bt = np.inf
-            bj = -1
-            bc = 0.0
-            for jj in range(n_live):
-                j = live[jj]
-                den = d0 * table[j, N] + d1 * table[j, N + 1] + d2 * table[j, N + 2]
-                if den == 0.0:
-                    continue
-                t = num[j] / den
-                if not (t > T_MIN and t < bt):
-                    continue
-                q0 = d0 * t - w[j, 0]
-                q1 = d1 * t - w[j, 1]
-                q2 = d2 * t - w[j, 2]
-                a = (q0 * table[j, U] + q1 * table[j, U + 1] + q2 * table[j, U + 2]) * table[
-                    j, INV_UU
-                ]
-                if a < 0.0 or a > 1.0:
-                    continue
-                b = (q0 * table[j, V] + q1 * table[j, V + 1] + q2 * table[j, V + 2]) * table[
-                    j, INV_VV
-                ]
-                if b < 0.0 or b > 1.0:
-                    continue
-                bt = t
-                bj = j
-                bc = abs(den)
-            best[i] = bt
-            idx[i] = bj
-            cosb[i] = bc
+        tr = (rows + _TILE - 1) // _TILE
+        tc = (cols + _TILE - 1) // _TILE
+        for t in numba.prange(tr * tc):
+            r0 = (t // tc) * _TILE
+            c0 = (t % tc) * _TILE
+            r1 = min(rows, r0 + _TILE)
+            c1 = min(cols, c0 + _TILE)
+            planes = _tile_planes(dirs, rows, cols, r0, r1, c0, c1)
+            live = np.empty(m, np.int64)
+            n_live = 0
+            for j in range(m):
+                if not _outside(table, j, origin, planes):
+                    live[n_live] = j
+                    n_live += 1
+            for r in range(r0, r1):
+                for c in range(c0, c1):
+                    i = r * cols + c
+                    d0, d1, d2 = dirs[i, 0], dirs[i, 1], dirs[i, 2]
+                    bt = np.inf
+                    bj = -1
+                    bc = 0.0
+                    for jj in range(n_live):
+                        j = live[jj]
+                        den = d0 * table[j, N] + d1 * table[j, N + 1] + d2 * table[j, N + 2]
+                        if den == 0.0:
+                            continue
+                        tt = num[j] / den
+                        if not (tt > T_MIN and tt < bt):
+                            continue
+                        q0 = d0 * tt - w[j, 0]
+                        q1 = d1 * tt - w[j, 1]
+                        q2 = d2 * tt - w[j, 2]
+                        a = (
+                            q0 * table[j, U] + q1 * table[j, U + 1] + q2 * table[j, U + 2]
+                        ) * table[j, INV_UU]
+                        if a < 0.0 or a > 1.0:
+                            continue
+                        b = (
+                            q0 * table[j, V] + q1 * table[j, V + 1] + q2 * table[j, V + 2]
+                        ) * table[j, INV_VV]
+                        if b < 0.0 or b > 1.0:
+                            continue
+                        bt = tt
+                        bj = j
+                        bc = abs(den)
+                    best[i] = bt
+                    idx[i] = bj
+                    cosb[i] = bc
 
 
 def cast(
@@ -347,7 +403,10 @@ def cast(
     else:
         n = d.shape[0]
         best, cosb, idx = np.empty(n), np.empty(n), np.empty(n, dtype=np.int64)
-        _cast_numba(o, d, tab, _bounding_planes(d), best, cosb, idx)
+        rows, cols = (shape[-2], shape[-1]) if len(shape) >= 2 else (1, n)
+        if rows * cols != n:  # pragma: no cover - shape[:-2] > 1: a stack of images
+            rows, cols = 1, n
+        _cast_numba(o, d, tab, rows, cols, best, cosb, idx)
     hit = idx >= 0
     refl = np.where(hit, tab[idx, REFL], 0.0)
     spec = hit & (tab[idx, SPEC] > 0)
