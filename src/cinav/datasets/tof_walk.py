@@ -237,9 +237,13 @@ def write_tof_walk(
     return target
 
 
-#: zlib level of secuencia.mat's compressed elements. The frames are sensor noise in their low
-#: bits: level 6 (scipy's) saves 1 % of the size over level 1 at 3× the time.
+#: zlib level and strategy of secuencia.mat's compressed elements. The frames are sensor noise
+#: in their low bits, so string matching finds little: on a room-126 walk (CPU time, the raw
+#: 16-bit cells) level 6, scipy's, takes 14.0 ms a frame for 70.6 % of the size, level 1
+#: 7.5 ms for 71.1 %, Huffman coding alone 5.1 ms for 77.8 %. The writer is the larger half
+#: of a simulated walk's time, so Huffman alone it is.
 MAT_COMPRESSION_LEVEL = 1
+MAT_COMPRESSION_STRATEGY = 2  # zlib.Z_HUFFMAN_ONLY
 #: bytes of each independently deflated piece of one compressed element (see _deflate)
 _DEFLATE_CHUNK = 4 * 2**20
 
@@ -342,13 +346,14 @@ def _deflate(data: memoryview, level: int, pool) -> bytes:
     pieces = [data[i : i + _DEFLATE_CHUNK] for i in range(0, len(data), _DEFLATE_CHUNK)] or [data]
 
     def one(k: int) -> bytes:
-        co = zlib.compressobj(level, zlib.DEFLATED, -15)
+        co = zlib.compressobj(level, zlib.DEFLATED, -15, 8, MAT_COMPRESSION_STRATEGY)
         last = k == len(pieces) - 1
         return co.compress(pieces[k]) + co.flush(zlib.Z_FINISH if last else zlib.Z_FULL_FLUSH)
 
     body = b"".join(pool.map(one, range(len(pieces))))
-    # zlib header: deflate, 32 kB window; FLEVEL as zlib.compress writes it for this level
-    flevel = 0 if level < 2 else 1 if level < 6 else 2 if level == 6 else 3
+    # zlib header: deflate, 32 kB window; FLEVEL as zlib writes it (0: fastest or Huffman)
+    fastest = level < 2 or MAT_COMPRESSION_STRATEGY >= zlib.Z_HUFFMAN_ONLY
+    flevel = 0 if fastest else 1 if level < 6 else 2 if level == 6 else 3
     cmf = 0x78
     flg = flevel << 6
     flg += 31 - ((cmf << 8) + flg) % 31
