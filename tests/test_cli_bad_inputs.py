@@ -119,6 +119,13 @@ class Row:
     root_skip: bool = False  # the bad input means nothing to root (permissions)
 
 
+def _places_map(t, d) -> Path:
+    """A saved map of travel 1 (built outside ``tmp_path``'s snapshot: under ``t / "w"``)."""
+    w = _walk2(t, d)
+    assert main(["places", "map", str(w / "01"), "--every", "1", "--out", str(w / "m.npz")]) == 0
+    return w / "m.npz"
+
+
 def _walk2(t, d, name="w"):
     return _copy(d["walk2"], t / name)
 
@@ -677,6 +684,93 @@ ROWS = [
     # scheduler address
     Row("scheduler-not-an-address", _sweep(_SPEC, "--scheduler", "not-an-address"), "--scheduler"),
     Row("scheduler-bad-port", _sweep(_SPEC, "--scheduler", "tcp://127.0.0.1:99999"), "--scheduler"),
+    # saved maps and the live localiser (issue 17)
+    Row(
+        "places-map-out-is-an-input",
+        lambda t, d: [
+            "places",
+            "map",
+            str(_walk2(t, d) / "01"),
+            "--out",
+            str(t / "w" / "01" / "imagen_0001.bmp"),
+        ],
+        "imagen_0001.bmp",
+    ),
+    Row(
+        "places-map-not-images",
+        lambda t, d: ["places", "map", str(_tof(t, d)), "--out", str(t / "m.npz")],
+        "t",
+    ),
+    Row(
+        "places-localise-map-garbage",
+        lambda t, d: [
+            "places",
+            "localise",
+            "--map",
+            str(_write(t / "m.npz", b"PK\x03\x04junk")),
+            str(_walk2(t, d) / "02"),
+        ],
+        "m.npz",
+    ),
+    Row(
+        "places-localise-map-is-a-folder",
+        lambda t, d: ["places", "localise", "--map", str(t), str(_walk2(t, d) / "02")],
+        "a folder; expected a cinav place map",
+    ),
+    Row(
+        "places-localise-json-lines-is-a-folder",
+        lambda t, d: [
+            "places",
+            "localise",
+            "--map",
+            str(_places_map(t, d)),
+            str(t / "w" / "02"),
+            "--json-lines",
+            str(t / "w"),
+        ],
+        "--json-lines",
+    ),
+    # navigation (issue 18)
+    Row(
+        "navigate-a-tof-walk",
+        lambda t, d: ["navigate", str(_tof(t, d)), "--out", str(t / "N")],
+        "t",
+    ),
+    Row(
+        "navigate-out-is-a-file",
+        lambda t, d: ["navigate", str(_tof(t, d)), "--out", str(_write(t / "N", "x"))],
+        "N",
+    ),
+    Row(
+        "nav-walk-route",
+        lambda t, d: ["simulate", "nav-walk", "--route", "spiral", "--out", str(t / "W")],
+        "route",
+    ),
+    # the hose control station (issue 16)
+    Row("station-no-source", lambda t, d: ["hose", "station"], "--sim"),
+    Row(
+        "station-camera-not-a-video",
+        lambda t, d: [
+            "hose",
+            "station",
+            "--camera",
+            str(_write(t / "v.mp4", "not a video")),
+            "--serial",
+            "loop://",
+        ],
+        "v.mp4",
+    ),
+    Row("station-port", lambda t, d: ["hose", "station", "--sim", "--port", "70000"], "--port"),
+    Row(
+        "replay-not-json-lines",
+        lambda t, d: ["hose", "replay", str(_write(t / "s.jsonl", '{"a": 1}\nnot json\n'))],
+        "s.jsonl",
+    ),
+    Row(
+        "replay-latin-1",
+        lambda t, d: ["hose", "replay", str(_write(t / "s.jsonl", b"\xe9\xff\n"))],
+        "s.jsonl",
+    ),
     # usage errors
     Row("usage-missing-option", lambda t, d: ["hose", "simulate"], "--out", code=2),
     Row(
@@ -769,6 +863,12 @@ def test_rows_cover_every_command(data, tmp_path):
         "hose simulate",
         "sweep",
         "reproduce",
+        "places map",
+        "places localise",
+        "navigate",
+        "simulate nav-walk",
+        "hose station",
+        "hose replay",
     }
     assert want <= seen, want - seen
 
