@@ -30,6 +30,14 @@ from cinav.io import atomic_write_json
 
 REPO = Path(__file__).resolve().parent.parent
 
+# libgomp's threads (numba's "omp" threading layer) spin for a while after each parallel region
+# by default; on a machine shared with other processes the spinning takes the cores the others
+# need, and the next region waits for a thread that was descheduled. On this 2-core machine at
+# load 6 the ToF render ran at 27 frames/s spinning, 50 with OMP_WAIT_POLICY=PASSIVE, 69 on
+# numba's workqueue layer. The benchmarks run passive unless the caller chose; machine_info
+# records the setting. (libgomp reads it when numba first loads it, at the first parallel call.)
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 __all__ = [
     "REPO",
     "Timing",
@@ -445,6 +453,7 @@ def machine_info() -> dict[str, Any]:
 
         info["numba_threads"] = numba.get_num_threads()
         info["numba_threading_layer"] = numba.config.THREADING_LAYER
+        info["omp_wait_policy"] = os.environ.get("OMP_WAIT_POLICY")
     except ImportError:
         info["numba_threads"] = None
     return info
@@ -478,7 +487,11 @@ def print_machine(info: dict[str, Any]) -> None:
         f"machine: {info['platform']}, {info['cpus_usable']}/{info['cpu_count']} CPUs usable, "
         f"numba threads {info.get('numba_threads')}"
     )
-    print(f"cpu: {info.get('cpu_model')}, SIMD {' '.join(info.get('cpu_simd') or []) or '—'}")
+    print(
+        f"cpu: {info.get('cpu_model')}, SIMD {' '.join(info.get('cpu_simd') or []) or '—'}; "
+        f"numba layer {info.get('numba_threading_layer')}, "
+        f"OMP_WAIT_POLICY {info.get('omp_wait_policy')}"
+    )
     print(
         f"python {info['python']}, numpy {info['numpy']}, scipy {info['scipy']}, "
         f"numba {info['numba']}, scikit-learn {info['sklearn']}; cinav {info['cinav']} "
