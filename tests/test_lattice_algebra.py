@@ -249,10 +249,12 @@ def test_bad_backend():
 def test_tiled_kernel_matches_twin_across_tiles(monkeypatch, dtype):
     # a tiny L2 budget makes many column tiles, with odd rows, odd columns and ragged tiles
     monkeypatch.setattr(_kernels, "L2_TILE_BYTES", 700)
+    monkeypatch.setattr(_kernels, "L1_ROWS_BYTES", 300)  # blocks of 2 rows (4 for float32)
     rng = np.random.default_rng(11)
     a = rng.normal(size=(7, 31)).astype(dtype)
     b = rng.normal(size=(31, 45)).astype(dtype)
     assert _kernels.column_tile(45, 31, np.dtype(dtype).itemsize, 2) < 45
+    assert _kernels.row_block(31, np.dtype(dtype).itemsize) < 7
     for fn in (max_product, min_product):
         np.testing.assert_array_equal(fn(a, b, backend="numba"), fn(a, b, backend="numpy"))
 

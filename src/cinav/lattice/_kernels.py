@@ -18,7 +18,14 @@ except ImportError:  # pragma: no cover - exercised when the extra is absent
     numba = None  # type: ignore[assignment]
     HAVE_NUMBA = False
 
-__all__ = ["HAVE_NUMBA", "column_tile", "matmat_numba", "matmat_numpy", "matvec_numpy"]
+__all__ = [
+    "HAVE_NUMBA",
+    "column_tile",
+    "matmat_numba",
+    "matmat_numpy",
+    "matvec_numpy",
+    "row_block",
+]
 
 #: temporary memory (bytes) the numpy twin may use per block, on top of the output
 BLOCK_BYTES = 32 * 2**20
@@ -62,6 +69,8 @@ def matvec_numpy(a: np.ndarray, x: np.ndarray, mode: str) -> np.ndarray:
 
 #: bytes of B's columns (rows of Bᵀ) one core keeps in its L2 cache while it sweeps A
 L2_TILE_BYTES = 192 * 2**10
+#: bytes of A's rows kept in L1 while a pair of Bᵀ rows is swept over them
+L1_ROWS_BYTES = 16 * 2**10
 
 
 if HAVE_NUMBA:
@@ -74,12 +83,14 @@ if HAVE_NUMBA:
     # outputs shares every load twice, so the inner loop does 4 add+max per 4 loads and runs
     # at the add/max throughput rather than at the load/store limit of the row-update loop.
     # Columns are tiled so that one tile of Bᵀ stays in one core's L2 while it sweeps all of
-    # A, and the tiles are the chunks of the prange (both cores). fastmath lets LLVM reorder
+    # A, and the tiles are the chunks of the prange (both cores); within a tile, A goes in
+    # blocks of a few rows that stay in L1 while every pair of the tile's Bᵀ rows passes
+    # over them, so that both operands of the inner loop come from L1. fastmath lets LLVM reorder
     # the reduction; max and min are exact, so any order gives the numpy twin's numbers. It
     # is safe because every public entry point rejects NaN and infinity first.
 
     @njit(parallel=True, cache=True, fastmath=True)
-    def _matmat_max(a, bt, out, tile):  # pragma: no cover - compiled
+    def _matmat_max(a, bt, out, tile, rows):  # pragma: no cover - compiled
         m, kdim = a.shape
         n = bt.shape[0]
         m2 = m - m % 2
@@ -87,38 +98,43 @@ if HAVE_NUMBA:
             j0 = t * tile
             j1 = min(n, j0 + tile)
             j2 = j0 + (j1 - j0) // 2 * 2
-            for i in range(0, m2, 2):
-                a0 = a[i]
-                a1 = a[i + 1]
+            for i0 in range(0, m2, rows):
+                i1 = min(m2, i0 + rows)
                 for j in range(j0, j2, 2):
                     b0 = bt[j]
                     b1 = bt[j + 1]
-                    c00 = a0[0] + b0[0]
-                    c01 = a0[0] + b1[0]
-                    c10 = a1[0] + b0[0]
-                    c11 = a1[0] + b1[0]
-                    for k in range(1, kdim):
-                        x0 = a0[k]
-                        x1 = a1[k]
-                        y0 = b0[k]
-                        y1 = b1[k]
-                        c00 = _fmax(c00, x0 + y0)
-                        c01 = _fmax(c01, x0 + y1)
-                        c10 = _fmax(c10, x1 + y0)
-                        c11 = _fmax(c11, x1 + y1)
-                    out[i, j] = c00
-                    out[i, j + 1] = c01
-                    out[i + 1, j] = c10
-                    out[i + 1, j + 1] = c11
+                    for i in range(i0, i1, 2):
+                        a0 = a[i]
+                        a1 = a[i + 1]
+                        c00 = a0[0] + b0[0]
+                        c01 = a0[0] + b1[0]
+                        c10 = a1[0] + b0[0]
+                        c11 = a1[0] + b1[0]
+                        for k in range(1, kdim):
+                            x0 = a0[k]
+                            x1 = a1[k]
+                            y0 = b0[k]
+                            y1 = b1[k]
+                            c00 = _fmax(c00, x0 + y0)
+                            c01 = _fmax(c01, x0 + y1)
+                            c10 = _fmax(c10, x1 + y0)
+                            c11 = _fmax(c11, x1 + y1)
+                        out[i, j] = c00
+                        out[i, j + 1] = c01
+                        out[i + 1, j] = c10
+                        out[i + 1, j + 1] = c11
                 for j in range(j2, j1):
                     b0 = bt[j]
-                    c00 = a0[0] + b0[0]
-                    c10 = a1[0] + b0[0]
-                    for k in range(1, kdim):
-                        c00 = _fmax(c00, a0[k] + b0[k])
-                        c10 = _fmax(c10, a1[k] + b0[k])
-                    out[i, j] = c00
-                    out[i + 1, j] = c10
+                    for i in range(i0, i1, 2):
+                        a0 = a[i]
+                        a1 = a[i + 1]
+                        c00 = a0[0] + b0[0]
+                        c10 = a1[0] + b0[0]
+                        for k in range(1, kdim):
+                            c00 = _fmax(c00, a0[k] + b0[k])
+                            c10 = _fmax(c10, a1[k] + b0[k])
+                        out[i, j] = c00
+                        out[i + 1, j] = c10
             for i in range(m2, m):
                 a0 = a[i]
                 for j in range(j0, j1):
@@ -129,7 +145,7 @@ if HAVE_NUMBA:
                     out[i, j] = c00
 
     @njit(parallel=True, cache=True, fastmath=True)
-    def _matmat_min(a, bt, out, tile):  # pragma: no cover - compiled
+    def _matmat_min(a, bt, out, tile, rows):  # pragma: no cover - compiled
         m, kdim = a.shape
         n = bt.shape[0]
         m2 = m - m % 2
@@ -137,38 +153,43 @@ if HAVE_NUMBA:
             j0 = t * tile
             j1 = min(n, j0 + tile)
             j2 = j0 + (j1 - j0) // 2 * 2
-            for i in range(0, m2, 2):
-                a0 = a[i]
-                a1 = a[i + 1]
+            for i0 in range(0, m2, rows):
+                i1 = min(m2, i0 + rows)
                 for j in range(j0, j2, 2):
                     b0 = bt[j]
                     b1 = bt[j + 1]
-                    c00 = a0[0] + b0[0]
-                    c01 = a0[0] + b1[0]
-                    c10 = a1[0] + b0[0]
-                    c11 = a1[0] + b1[0]
-                    for k in range(1, kdim):
-                        x0 = a0[k]
-                        x1 = a1[k]
-                        y0 = b0[k]
-                        y1 = b1[k]
-                        c00 = _fmin(c00, x0 + y0)
-                        c01 = _fmin(c01, x0 + y1)
-                        c10 = _fmin(c10, x1 + y0)
-                        c11 = _fmin(c11, x1 + y1)
-                    out[i, j] = c00
-                    out[i, j + 1] = c01
-                    out[i + 1, j] = c10
-                    out[i + 1, j + 1] = c11
+                    for i in range(i0, i1, 2):
+                        a0 = a[i]
+                        a1 = a[i + 1]
+                        c00 = a0[0] + b0[0]
+                        c01 = a0[0] + b1[0]
+                        c10 = a1[0] + b0[0]
+                        c11 = a1[0] + b1[0]
+                        for k in range(1, kdim):
+                            x0 = a0[k]
+                            x1 = a1[k]
+                            y0 = b0[k]
+                            y1 = b1[k]
+                            c00 = _fmin(c00, x0 + y0)
+                            c01 = _fmin(c01, x0 + y1)
+                            c10 = _fmin(c10, x1 + y0)
+                            c11 = _fmin(c11, x1 + y1)
+                        out[i, j] = c00
+                        out[i, j + 1] = c01
+                        out[i + 1, j] = c10
+                        out[i + 1, j + 1] = c11
                 for j in range(j2, j1):
                     b0 = bt[j]
-                    c00 = a0[0] + b0[0]
-                    c10 = a1[0] + b0[0]
-                    for k in range(1, kdim):
-                        c00 = _fmin(c00, a0[k] + b0[k])
-                        c10 = _fmin(c10, a1[k] + b0[k])
-                    out[i, j] = c00
-                    out[i + 1, j] = c10
+                    for i in range(i0, i1, 2):
+                        a0 = a[i]
+                        a1 = a[i + 1]
+                        c00 = a0[0] + b0[0]
+                        c10 = a1[0] + b0[0]
+                        for k in range(1, kdim):
+                            c00 = _fmin(c00, a0[k] + b0[k])
+                            c10 = _fmin(c10, a1[k] + b0[k])
+                        out[i, j] = c00
+                        out[i + 1, j] = c10
             for i in range(m2, m):
                 a0 = a[i]
                 for j in range(j0, j1):
@@ -192,6 +213,11 @@ def column_tile(n: int, kdim: int, itemsize: int, threads: int) -> int:
     return tile + tile % 2
 
 
+def row_block(kdim: int, itemsize: int) -> int:
+    """Rows of A (even, at least 2) per L1 block of the compiled kernels."""
+    return max(2, L1_ROWS_BYTES // max(1, kdim * itemsize) // 2 * 2)
+
+
 def matmat_numba(a: np.ndarray, b: np.ndarray, mode: str) -> np.ndarray:
     """The compiled twin of :func:`matmat_numpy` (requires numba); ``a``, ``b`` non-empty."""
     if not HAVE_NUMBA:  # pragma: no cover - guarded by the caller
@@ -201,5 +227,6 @@ def matmat_numba(a: np.ndarray, b: np.ndarray, mode: str) -> np.ndarray:
     bt = np.ascontiguousarray(b.T, dtype=dtype)
     out = np.empty((a.shape[0], bt.shape[0]), dtype=dtype)
     tile = column_tile(bt.shape[0], a.shape[1], dtype.itemsize, numba.get_num_threads())
-    (_matmat_max if mode == "max" else _matmat_min)(a, bt, out, tile)
+    rows = row_block(a.shape[1], dtype.itemsize)
+    (_matmat_max if mode == "max" else _matmat_min)(a, bt, out, tile, rows)
     return out
