@@ -16,7 +16,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
-__all__ = ["navigate", "register", "write_outputs"]
+__all__ = ["navigate", "plan_png", "register", "write_outputs"]
 
 
 def navigate(
@@ -121,11 +121,11 @@ def write_outputs(result, out: Path, walk=None, *, source: str = "") -> dict:
     atomic_write_json(out / "navigation.json", summary)
     save_config(out / "config.json", result.config)
     plan = getattr(walk, "start_pose_in_plan", None) if walk is not None else None
-    atomic_write_bytes(out / "plan.png", _plan_png(result, paths, plan))
+    atomic_write_bytes(out / "plan.png", plan_png(result, paths, plan))
     return summary
 
 
-def _plan_png(result, paths: dict, start) -> bytes:
+def plan_png(result, paths: dict, start) -> bytes:
     """The paths and the places on the floor plan (the walk's start pose placed on it)."""
     import io
 

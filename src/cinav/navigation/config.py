@@ -33,11 +33,23 @@ class NavigationConfig(Config):
         ``"ekf"`` or ``"pf"`` (:data:`FILTERS`).
     particles : int
         Particles of the particle filter.
-    odo_scale_sd, odo_lateral_sd, odo_turn_sd, odo_drift_sd_rad_per_m, odo_step_sd_m : float
-        The filter's odometry noise per step (1 σ): translation σ² = (scale_sd·d)² +
-        step_sd²·d + lateral², heading σ² = (turn_sd·Δθ)² + (drift·d)²; the defaults cover the
-        simulator's ``thesis`` profile (:class:`~cinav.simulate.tof_walk.ToFOdometryModel`:
-        per-walk terms read as per-step noise).
+    odo_bias : bool
+        Keep the odometry's per-walk biases (scale, turn scale, drift) as filter states
+        (:mod:`cinav.navigation.bias`); False reads them as per-step noise (a filter that is
+        then inconsistent over a walk: its steps' errors are correlated).
+    gate : float or None
+        χ²₃ probability of the innovation gate of the bias filters
+        (:mod:`cinav.navigation.bias`): a registration in a wrong minimum is an outlier;
+        None (the default) uses every step: on the nav walks the gate made the ATE worse.
+    odo_scale_sd, odo_turn_sd, odo_drift_sd_rad_per_m : float
+        The odometry's per-walk terms (1 σ): the biases' prior. The defaults are the
+        simulator's ``thesis`` profile (:class:`~cinav.simulate.tof_walk.ToFOdometryModel`,
+        calibrated on table 3.1: 0.01, 0.199, 0.004), the documented model, not a fit to the
+        filter's errors.
+    odo_step_sd_m, odo_slip_sd, odo_lateral_sd : float
+        Per-step terms: translation σ = step_sd·√(d / m), heading σ = slip_sd·|Δθ| (the same
+        profile's 0.003 and 0.149), and a sideways σ of the chord model
+        (:class:`~cinav.navigation.odometry.OdometryModel`).
     voxel_mm, normals_k, max_distance_mm, min_distance_mm, kernel_mm, icp_iterations : float/int
         The frame-to-frame point-to-plane registration (:mod:`cinav.navigation.registration`).
         Voxels well below the SR-3000's σ (table C.1): 40 mm voxels snapped the walls to the
@@ -82,11 +94,14 @@ class NavigationConfig(Config):
 
     filter: str = "ekf"
     particles: int = 400
-    odo_scale_sd: float = 0.02
-    odo_lateral_sd: float = 0.002
-    odo_turn_sd: float = 0.6
-    odo_drift_sd_rad_per_m: float = 0.006
+    odo_bias: bool = True
+    gate: float | None = None
+    odo_scale_sd: float = 0.01
+    odo_turn_sd: float = 0.199
+    odo_drift_sd_rad_per_m: float = 0.004
     odo_step_sd_m: float = 0.003
+    odo_slip_sd: float = 0.149
+    odo_lateral_sd: float = 0.002
     voxel_mm: float = 20.0
     source_points: int = 1500
     target_points: int = 5000
@@ -138,7 +153,7 @@ class NavigationConfig(Config):
         for name in ("model_step_fraction", "model_turn_m_per_rad", "model_turn_fraction"):
             check_positive(name, getattr(self, name))
         for name in ("odo_scale_sd", "odo_lateral_sd", "odo_turn_sd", "odo_drift_sd_rad_per_m",
-                     "odo_step_sd_m"):  # fmt: skip
+                     "odo_step_sd_m", "odo_slip_sd"):  # fmt: skip
             check_positive(name, getattr(self, name))
         positive = (
             "voxel_mm",
@@ -162,5 +177,10 @@ class NavigationConfig(Config):
             )
         for name in ("loop_min_score", "loop_min_inliers", "loop_min_observability"):
             check_real(name, getattr(self, name), low=0.0, high=1.0)
-        if not isinstance(self.slam, bool):
-            raise ConfigError(f"slam: expected true or false, got {self.slam!r}")
+        if self.gate is not None:
+            check_real("gate", self.gate, low=0.0, high=1.0)
+            if not 0.0 < self.gate < 1.0:
+                raise ConfigError(f"gate: expected 0 < gate < 1 or None, got {self.gate!r}")
+        for name in ("slam", "odo_bias"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{name}: expected true or false, got {getattr(self, name)!r}")

@@ -12,7 +12,8 @@ point-to-plane Hessian says both. At the converged transform, with residuals
 ``w_i`` the robust weights, ``σ̂²`` the weighted residual variance and ``s``
 (``information_scale``) a factor for the residuals' correlation. A direction the walls do not
 constrain has a near-zero eigenvalue: its variance is capped at ``max_sigma_m²`` instead of
-the frame being rejected, so the filter keeps the observable directions of that frame.
+the frame being rejected (a weak prior at the first guess, :func:`_measurement`), so the
+filter keeps the observable directions of that frame.
 
 Works in the clouds' unit (mm) inside; the returned step and covariance are in metres and
 radians, the filters' units.
@@ -93,9 +94,11 @@ def prepare_cloud(cloud: np.ndarray, config: NavigationConfig) -> PreparedCloud:
 
 
 def _failed(initial: np.ndarray, config: NavigationConfig) -> PairRegistration:
+    """The guess (x m, y m, θ rad) with the cap's covariance in every direction."""
     big = config.max_sigma_m**2
     cov = np.diag([big, big, (np.pi / 2) ** 2])
-    return PairRegistration(matrix_to_planar(initial), cov, 0.0, float("inf"), 0.0, False)
+    step = np.array(initial, dtype=np.float64)
+    return PairRegistration(step, cov, 0.0, float("inf"), 0.0, False)
 
 
 def register_pair(
@@ -123,7 +126,7 @@ def register_pair(
     init = np.asarray(initial, dtype=np.float64)
     M0 = planar_to_matrix4([init[0] * 1e3, init[1] * 1e3, init[2]])
     if not (source.usable and target.usable):
-        return _failed(M0, config)
+        return _failed(init, config)
     p2pl = PointToPlaneConfig(
         max_distance=config.max_distance_mm,
         min_distance=config.min_distance_mm,
@@ -139,8 +142,8 @@ def register_pair(
     T = np.asarray(res.transform)
     info, rms, frac = _information(src, target, T, config)
     if info is None:
-        return _failed(M0, config)
-    return _measurement(T, info, rms, frac, config)
+        return _failed(init, config)
+    return _measurement(T, info, rms, frac, config, init)
 
 
 def _subsample(cloud: PreparedCloud, k: int) -> np.ndarray:
@@ -169,17 +172,35 @@ def _information(
 
 
 def _measurement(
-    T: np.ndarray, info: np.ndarray, rms: float, frac: float, config: NavigationConfig
+    T: np.ndarray,
+    info: np.ndarray,
+    rms: float,
+    frac: float,
+    config: NavigationConfig,
+    initial: np.ndarray,
 ) -> PairRegistration:
-    """Covariance of the planar parameters from the increment's information (capped)."""
+    """The step and covariance from the fit's information and a weak prior at the guess.
+
+    The cap is a prior ``N(initial, diag(max_sigma_m², max_sigma_m², (π/2)²))``: the step is
+    ``(Λ + Λ₀)⁻¹ (Λ x̂ + Λ₀ x₀)`` and its covariance ``(Λ + Λ₀)⁻¹``. Where the walls constrain
+    the step, ``Λ`` dominates and the fit is kept; along a direction they leave free (a bare
+    corridor, a hall whose walls are out of range: only floor and ceiling) the ICP's value is
+    arbitrary (it slid 120 m on hall 1) and the guess is kept, with the cap's variance.
+    """
     ev_t = np.linalg.eigvalsh(info[:2, :2])
     obs = float(ev_t[0] / ev_t[-1]) if ev_t[-1] > 0 else 0.0
-    # cap each direction's variance: the increment (mm, rad) → the parameters (mm, rad)
-    floor = np.diag([1.0 / (config.max_sigma_m * 1e3) ** 2] * 2 + [1.0 / (np.pi / 2) ** 2])
-    cov_x = np.linalg.inv(info + floor)
+    x = matrix_to_planar(T)  # (mm, mm, rad)
     t = T[:2, 3]
+    # the increment (about T) → the parameters: x = x(T) + Jp δ
     Jp = np.array([[1.0, 0.0, -t[1]], [0.0, 1.0, t[0]], [0.0, 0.0, 1.0]])
-    cov = _MM @ Jp @ cov_x @ Jp.T @ _MM
-    x = matrix_to_planar(T)
+    Jinv = np.linalg.inv(Jp)
+    info_p = Jinv.T @ info @ Jinv
+    prior = np.diag([1.0 / (config.max_sigma_m * 1e3) ** 2] * 2 + [1.0 / (np.pi / 2) ** 2])
+    x0 = np.array([initial[0] * 1e3, initial[1] * 1e3, initial[2]])
+    d0 = x0 - x
+    d0[2] = (d0[2] + np.pi) % (2 * np.pi) - np.pi
+    cov_x = np.linalg.inv(info_p + prior)
+    x = x + cov_x @ (prior @ d0)
+    cov = _MM @ cov_x @ _MM
     step = np.array([x[0] * 1e-3, x[1] * 1e-3, x[2]])
     return PairRegistration(step, 0.5 * (cov + cov.T), frac, rms, obs, True)

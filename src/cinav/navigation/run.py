@@ -2,13 +2,16 @@
 
 :class:`Navigator` takes one frame of a joint walk, ``step(cloud, image, odometry_pose)``:
 
-1. :meth:`~Navigator._odometry_step`: the odometry's step and its covariance (the noise model
-   of :class:`~cinav.navigation.config.NavigationConfig`);
+1. :meth:`~Navigator._odometry_step`: the odometry's step and its covariance
+   (:class:`~cinav.navigation.odometry.OdometryModel`, at the filter's current biases);
 2. :meth:`~Navigator._egomotion_step`: the frame registered onto the previous one
    (:func:`~cinav.navigation.registration.register_pair`), a step with the Hessian's
    covariance;
-3. the filter (:class:`~cinav.navigation.ekf.PlanarEKF` or
-   :class:`~cinav.navigation.particle.PlanarParticleFilter`) fuses them;
+3. the filter fuses them: :class:`~cinav.navigation.bias.BiasEKF` or
+   :class:`~cinav.navigation.bias.BiasParticleFilter`, which estimate the odometry's per-walk
+   biases too (``odo_bias``, the default), else :class:`~cinav.navigation.ekf.PlanarEKF` or
+   :class:`~cinav.navigation.particle.PlanarParticleFilter` with the biases read as per-step
+   noise;
 4. :meth:`~Navigator._graph_step`: a node and the fused step's edge in the pose graph, a new
    place every ``place_spacing_m`` (its view, pose and ToF frame), and loop closures from
    the places (:mod:`cinav.navigation.loop_closure`), then one iSAM2 update.
@@ -26,6 +29,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from cinav.errors import InputError
+from cinav.navigation.bias import BiasEKF, BiasParticleFilter
 from cinav.navigation.config import NavigationConfig
 from cinav.navigation.ekf import (
     FilterEstimate,
@@ -36,6 +40,7 @@ from cinav.navigation.ekf import (
     wrap_angle,
 )
 from cinav.navigation.loop_closure import PlaceRecogniser, verify_loop
+from cinav.navigation.odometry import OdometryModel
 from cinav.navigation.particle import PlanarParticleFilter
 from cinav.navigation.registration import (
     PairRegistration,
@@ -133,10 +138,16 @@ class Navigator:
     def __init__(self, config: NavigationConfig | None = None) -> None:
         cfg = config or NavigationConfig()
         self.config = cfg
-        if cfg.filter == "pf":
-            self.filter: PlanarEKF | PlanarParticleFilter = PlanarParticleFilter(
-                cfg.particles, random_state=cfg.seed
+        self.odometry_model = OdometryModel.from_config(cfg)
+        self.filter: PlanarEKF | PlanarParticleFilter | BiasEKF | BiasParticleFilter
+        if cfg.filter == "pf" and cfg.odo_bias:
+            self.filter = BiasParticleFilter(
+                self.odometry_model, cfg.particles, random_state=cfg.seed, gate=cfg.gate
             )
+        elif cfg.filter == "pf":
+            self.filter = PlanarParticleFilter(cfg.particles, random_state=cfg.seed)
+        elif cfg.odo_bias:
+            self.filter = BiasEKF(self.odometry_model, gate=cfg.gate)
         else:
             self.filter = PlanarEKF()
         self.graph = None
@@ -153,24 +164,46 @@ class Navigator:
         self.observability: list[float] = []
         self.places: list[Place] = []
         self.loops: list[LoopClosure] = []
+        self.registrations: list[PairRegistration] = []
         self._prev: PreparedCloud | None = None
         self._raw_odo: np.ndarray | None = None
         self._since_place = np.inf
 
-    def step(self, cloud: np.ndarray, image: np.ndarray, odometry_pose) -> NavStep:
-        """Take one frame: its robot-frame cloud (mm), its optical view, its odometry pose."""
+    def step(
+        self, cloud: np.ndarray | None, image: np.ndarray, odometry_pose,
+        registration: PairRegistration | None = None,
+    ) -> NavStep:  # fmt: skip
+        """Take one frame: its robot-frame cloud (mm), its optical view, its odometry pose.
+
+        ``registration``: this frame's step already registered (a second filter over the
+        same walk, :func:`run_navigation`'s ``registrations``); only without a pose graph,
+        and ``cloud`` is then not needed.
+        """
         t0 = time.perf_counter()
         i = len(self.fused)
         odo = _odometry_pose(odometry_pose)
-        cur = prepare_cloud(np.asarray(cloud, dtype=np.float64), self.config)
+        if registration is not None and self.graph is not None:
+            raise InputError("Navigator.step: a given registration needs slam=False")
+        cur = None
+        if registration is None:
+            cur = prepare_cloud(np.asarray(cloud, dtype=np.float64), self.config)
         t1 = time.perf_counter()
         if i == 0:
             est, reg = self._first(odo)
         else:
-            u, Q = self._odometry_step(odo)
+            assert self._raw_odo is not None
+            m = self.odometry_model.increment(self._raw_odo, odo)
+            u, Q = self._odometry_step(m)
             self._last_uQ = (u, Q)
-            reg = self._egomotion_step(cur, u)
-            est = self.filter.step(u, Q, reg.step, reg.covariance)
+            if registration is not None:
+                reg = registration
+            else:
+                assert cur is not None
+                reg = self._egomotion_step(cur, u)
+            if isinstance(self.filter, (BiasEKF, BiasParticleFilter)):
+                est = self.filter.step(m, reg.step, reg.covariance)
+            else:
+                est = self.filter.step(u, Q, reg.step, reg.covariance)
             self.egomotion.append(compose(self.egomotion[-1], reg.step))
             self._since_place += float(np.hypot(*reg.step[:2]))
         t2 = time.perf_counter()
@@ -179,9 +212,11 @@ class Navigator:
         self.fused.append(est.pose)
         self.covariances.append(est.covariance)
         self.observability.append(reg.observability)
+        self.registrations.append(reg)
         loops: tuple[LoopClosure, ...] = ()
         slam = None
         if self.graph is not None:
+            assert cur is not None
             loops, slam = self._graph_step(i, cur, image, reg)
         t3 = time.perf_counter()
         secs = {"prepare": t1 - t0, "filter": t2 - t1, "graph": t3 - t2}
@@ -196,22 +231,16 @@ class Navigator:
         z = PairRegistration(np.zeros(3), np.zeros((3, 3)), 1.0, 0.0, 1.0, True)
         return self.filter.estimate, z
 
-    def _odometry_step(self, odo: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The odometry's step since the previous frame and its covariance."""
-        assert self._raw_odo is not None
-        u = relative(self._raw_odo, odo)
-        u[2] = odo[2] - self._raw_odo[2]  # accumulated θ: keep whole turns
-        cfg = self.config
-        d = float(np.hypot(u[0], u[1]))
-        st = (cfg.odo_scale_sd * d) ** 2 + cfg.odo_step_sd_m**2 * d + cfg.odo_lateral_sd**2
-        sl = (0.01 * d) ** 2 + cfg.odo_lateral_sd**2
-        sr = (cfg.odo_turn_sd * u[2]) ** 2 + (cfg.odo_drift_sd_rad_per_m * d) ** 2 + 1e-8
-        c, s = np.cos(np.arctan2(u[1], u[0])), np.sin(np.arctan2(u[1], u[0]))
-        Rt = np.array([[c, -s], [s, c]])  # along/across the step's direction
-        Q = np.zeros((3, 3))
-        Q[:2, :2] = Rt @ np.diag([st, sl]) @ Rt.T
-        Q[2, 2] = sr
-        return u, Q
+    def _odometry_step(self, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The step for the odometry's increment ``m`` and its covariance.
+
+        At the filter's current biases, their uncertainty included (the pose graph's edge and
+        the registration's first guess); without bias states, at the prior's mean with the
+        per-walk terms read as per-step noise.
+        """
+        if isinstance(self.filter, (BiasEKF, BiasParticleFilter)):
+            return self.filter.odometry_step(m)
+        return self.odometry_model.white(m)
 
     def _egomotion_step(self, cur: PreparedCloud, u: np.ndarray) -> PairRegistration:
         """Register the frame onto the previous one from the odometry's step."""
@@ -291,16 +320,19 @@ class NavigationResult:
     observability: np.ndarray
     seconds: dict[str, float]
     config: NavigationConfig = field(default_factory=NavigationConfig)
+    registrations: list[PairRegistration] = field(default_factory=list)
 
 
 def run_navigation(
-    walk, config: NavigationConfig | None = None, *, progress=None
+    walk, config: NavigationConfig | None = None, *, progress=None, registrations=None
 ) -> NavigationResult:
     """Run :class:`Navigator` over a joint walk and optimise the graph offline (LM).
 
     ``walk`` has ``len()``, ``odometry`` (n, 3) mm, mm, deg, ``cloud(i)`` (robot-frame mm)
     and ``image(i)``: a :class:`~cinav.datasets.nav_walk.NavWalk` or a
-    :class:`~cinav.simulate.nav_walk.NavTravel`.
+    :class:`~cinav.simulate.nav_walk.NavTravel`. ``registrations``: a previous run's
+    (:attr:`NavigationResult.registrations`, same walk) to run another filter without
+    registering again (``slam=False`` only; the first guesses were that run's).
     """
     cfg = config or NavigationConfig()
     nav = Navigator(cfg)
@@ -308,8 +340,13 @@ def run_navigation(
     if n < 2:
         raise InputError(f"run_navigation: a walk of {n} frames; at least 2 are needed")
     secs = {"prepare": 0.0, "filter": 0.0, "graph": 0.0}
+    if registrations is not None and len(registrations) != n:
+        raise InputError(f"run_navigation: {len(registrations)} registrations for {n} frames")
     for i in range(n):
-        st = nav.step(walk.cloud(i), walk.image(i), walk.odometry[i])
+        if registrations is not None:
+            st = nav.step(None, walk.image(i), walk.odometry[i], registrations[i])
+        else:
+            st = nav.step(walk.cloud(i), walk.image(i), walk.odometry[i])
         for k, v in st.seconds.items():
             secs[k] += v
         if progress:
@@ -330,5 +367,5 @@ def run_navigation(
         np.array(nav.covariances), slam, slam_cov, online,
         np.array([p.frame for p in nav.places], dtype=np.int64),
         [p.image for p in nav.places], [] if nav.graph is None else nav.graph.edges,
-        nav.loops, np.array(nav.observability), secs, cfg,
+        nav.loops, np.array(nav.observability), secs, cfg, nav.registrations,
     )  # fmt: skip
