@@ -146,3 +146,38 @@ def test_bad_config_is_a_cinav_error():
     with pytest.raises(CinavError, match="u"):
         PlanarEKF().step([1.0, 0.0], np.eye(3))
     assert NavigationConfig.from_dict(NavigationConfig(filter="pf").to_dict()).filter == "pf"
+
+
+def test_bias_states_make_a_biased_odometry_consistent():
+    # Monte Carlo over walks whose odometry has per-walk scale/turn/drift errors drawn from
+    # the model's own prior, with a registration that sees the heading only coarsely:
+    # the bias EKF's run-averaged NEES lies in the χ² band, the white-noise EKF's does not
+    from cinav.navigation.bias import BiasEKF
+    from cinav.navigation.odometry import OdometryModel
+
+    model = OdometryModel(0.01, 0.199, 0.004, 0.003, 0.149, 0.002)
+    R = np.diag([0.05**2, 0.05**2, np.radians(2.0) ** 2])
+    rng = np.random.default_rng(3)
+    runs = {"bias": [], "white": []}
+    for _ in range(15):
+        b = np.array([1.0, 1.0, 0.0]) + rng.standard_normal(3) * [0.01, 0.199, 0.004]
+        bias, white, x = BiasEKF(model), PlanarEKF(), np.zeros(3)
+        e = {"bias": [], "white": []}
+        for k in range(50):
+            m = np.array([0.12, 0.3 if k % 10 < 3 else 0.0])  # straights and turns
+            u, _, Q = model.step(m, b)
+            s = u + rng.multivariate_normal(np.zeros(3), Q)  # the true step
+            x = compose(x, s)
+            z = s + rng.multivariate_normal(np.zeros(3), R)
+            for name, f in (("bias", bias), ("white", white)):
+                if name == "bias":
+                    est = f.step(m, z, R)
+                else:
+                    uw, Qw = model.white(m)
+                    est = f.step(uw, Qw, z, R)
+                e[name].append(nees(x[None], est.pose[None], est.covariance[None])[0])
+        for name in runs:
+            runs[name].append(np.array(e[name]))
+    lo, hi = chi2_band(3, 15)
+    assert lo < consistency(runs["bias"]).mean_nees < hi
+    assert consistency(runs["white"]).mean_nees > hi
