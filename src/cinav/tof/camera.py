@@ -358,13 +358,14 @@ def _measure_compiled(
     d = np.empty(shape)
     amp = np.empty(shape)
     bad = np.empty(shape, dtype=np.bool_)
+    bad_rows = np.empty(shape[0] + 1, dtype=np.int64)  # bad pixels before each row
     lo_slope = (TABLE_C1_SIGMA_MM[1] - TABLE_C1_SIGMA_MM[0]) / 0.7
     hi_slope = TABLE_C1_SIGMA_MM[3] - TABLE_C1_SIGMA_MM[2]
     nb = _measure_pass1(
         r, cosv, refl, u_mix, n_dist, n_shot, n_read, u_out, spec, u_spec, has_spec,
         cam.amplitude_gain, cam.mixed_threshold_m, cam.mixed_probability, cam.max_sigma_mm,
         cam.amplitude_read_noise, cam.outlier_fraction, cam.specular_probability,
-        TABLE_C1_RANGE_M, TABLE_C1_SIGMA_MM, lo_slope, hi_slope, d, amp, bad,
+        TABLE_C1_RANGE_M, TABLE_C1_SIGMA_MM, lo_slope, hi_slope, d, amp, bad, bad_rows,
     )  # fmt: skip
     L = cam.ambiguity_range_m
     if nb:
@@ -377,8 +378,9 @@ def _measure_compiled(
     xyz = np.empty((3, *shape), np.int16)
     rays_c = np.ascontiguousarray(rays, dtype=np.float64)
     _measure_pass2(
-        d, amp, bad, d_bad, a_bad, L, float(cam.saturation), rays_c, dist_mm, amplitude, xyz
-    )
+        d, amp, bad, bad_rows, d_bad, a_bad, L, float(cam.saturation), rays_c, dist_mm,
+        amplitude, xyz,
+    )  # fmt: skip
     return ToFFrame(amplitude, dist_mm, xyz[0], xyz[1], xyz[2])
 
 
@@ -406,12 +408,13 @@ if HAVE_NUMBA:
     def _measure_pass1(
         r, cosv, refl, u_mix, n_dist, n_shot, n_read, u_out, spec, u_spec, has_spec,
         gain, thr, p_mix, max_sigma, read_noise, p_out, p_spec, xp, fp, lo_slope, hi_slope,
-        d_out, amp_out, bad_out,
+        d_out, amp_out, bad_out, bad_rows,
     ):  # fmt: skip  # pragma: no cover - compiled
         h, w = r.shape
         inf = np.inf
         for pi in numba.prange(h):
             i = np.int64(pi)  # the prange index may be unsigned: keep max(i - 1, 0) integer
+            row_bad = 0
             for j in range(w):
                 rv = r[i, j]
                 hit = np.isfinite(rv) and rv > 0
@@ -468,25 +471,26 @@ if HAVE_NUMBA:
                 d_out[i, j] = dv
                 amp_out[i, j] = amp
                 bad_out[i, j] = b
-        nb = 0
+                row_bad += 1 if b else 0
+            bad_rows[i + 1] = row_bad
+        # bad_rows[i]: the bad pixels of the rows before row i (their draws' offset, pass 2)
+        bad_rows[0] = 0
         for i in range(h):
-            for j in range(w):
-                if bad_out[i, j]:
-                    nb += 1
-        return nb
+            bad_rows[i + 1] += bad_rows[i]
+        return bad_rows[h]
 
     @njit(cache=True)
     def _clip_rint(x, lo, hi):  # pragma: no cover - compiled
         v = np.rint(x)
         return lo if v < lo else hi if v > hi else v
 
-    @njit(cache=True)
+    @njit(parallel=True, cache=True)
     def _measure_pass2(
-        d, amp, bad, d_bad, a_bad, L, saturation, rays, dist_mm, amplitude, xyz
+        d, amp, bad, bad_rows, d_bad, a_bad, L, saturation, rays, dist_mm, amplitude, xyz
     ):  # pragma: no cover - compiled
         h, w = d.shape
-        k = 0
-        for i in range(h):
+        for i in numba.prange(h):
+            k = bad_rows[i]  # the row's outliers take the draws after the earlier rows'
             for j in range(w):
                 dv = d[i, j]
                 av = amp[i, j]
