@@ -35,10 +35,10 @@ def run_navigation_chapter(
     routes (loop, figure8, out-and-back), a frame every 0.35 m. ``data_dir`` is not used:
     the joint walks are simulated.
     """
-    from cinav.cli.navigation import plan_png
     from cinav.navigation import NavigationConfig, consistency
     from cinav.navigation.evaluate import METHODS, evaluate_walk, true_poses
     from cinav.simulate.nav_walk import ROUTES, NavWalkConfig, simulate_nav_travel
+    from cinav.viz.navigation import plan_png
 
     t0 = time.perf_counter()
     if quick:

@@ -61,6 +61,7 @@ CHAPTERS: dict[str, str] = {
     "optical-walks": "cinav.report.optical_walks_chapter:run_optical_walks_chapter",
     "places": "cinav.report.places_chapter:run_places_chapter",
     "egomotion": "cinav.report.egomotion_chapter:run_egomotion_chapter",
+    "navigation": "cinav.report.navigation_chapter:run_navigation_chapter",
     "hose": "cinav.report.hose_chapter:run_hose_chapter",
 }
 """Chapter name → ``"module:function"``, in the order a full run takes them.
@@ -69,7 +70,14 @@ Imported only when the chapter runs, so that a chapter's heavy dependencies cost
 the others (and an import error fails that chapter alone).
 """
 
-LONGEST_FIRST: tuple[str, ...] = ("egomotion", "places", "optical-walks", "hose", "lattice")
+LONGEST_FIRST: tuple[str, ...] = (
+    "egomotion",
+    "places",
+    "navigation",
+    "optical-walks",
+    "hose",
+    "lattice",
+)
 """The order in which ``jobs > 1`` starts the chapters: the longest first, so that the run
 does not end waiting on one long chapter started last. Chapters not named here start after
 these, in registry order."""
