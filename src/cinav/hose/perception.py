@@ -435,7 +435,19 @@ def _hose_segments(image, contours, boxes, par, side, px_per_m):
         outer = cv2.dilate(rm, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * touch + 1,) * 2))
         mask[y0:y1, x0:x1][inner > 0] = 0
         zones[y0:y1, x0:x1] |= (outer > 0).astype(np.uint8) << j
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    # Labelled on the bounding box of the mask's pixels only (a tenth of the search area):
+    # labels come in raster order, so they are those of the whole area.
+    bx, by, bw_, bh_ = cv2.boundingRect(mask)
+    labels = np.zeros(mask.shape, np.int32)
+    if bw_ and bh_:
+        n, box_labels, stats, _ = cv2.connectedComponentsWithStats(
+            np.ascontiguousarray(mask[by : by + bh_, bx : bx + bw_]), connectivity=8
+        )
+        labels[by : by + bh_, bx : bx + bw_] = box_labels
+        stats[:, 0] += bx
+        stats[:, 1] += by
+    else:
+        n, stats = 1, np.zeros((1, 5), np.int32)
     segments = [None, None]
     best_size = [0, 0]
     main = [0, 0]  # the label of each segment's component
