@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import importlib
+import os
 import signal
 import sys
 import threading
@@ -119,6 +120,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         cleanly: temporary files and folders are removed, finished results kept).
     """
     args = list(sys.argv[1:] if argv is None else argv)
+    # numba's OpenMP threads spin after each parallel region; on a shared machine that
+    # starves the other processes (the ToF render at load 6: 27 frames/s spinning, 50
+    # passive). The command line is the application, so it may set this; the library
+    # never does, and a caller's own setting wins.
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     with _terminate_as_interrupt():
         return _run(args)
 
