@@ -52,3 +52,62 @@ def test_simulate_optical_walk_interrupted_leaves_no_temporary(tmp_path, sig, co
     travels = sorted(p for p in (tmp_path / "walk").glob("*") if p.is_dir())
     for travel in travels:  # any travel that exists is complete
         assert (travel / "posiciones.txt").is_file()
+
+
+def _rows(csv: Path) -> list[dict[str, str]]:
+    import csv as csv_module
+
+    with csv.open(newline="") as f:
+        return list(csv_module.DictReader(f))
+
+
+def test_sweep_interrupted_keeps_finished_cells_and_resumes(tmp_path):
+    """SIGTERM after the first finished cell: exit 143, no temporaries, the finished cells
+    kept in results.csv; running again skips them (never loses what it computed)."""
+    spec = tmp_path / "s.yaml"
+    spec.write_text(
+        "experiment: eiha-count\nquick: true\n"
+        "grid:\n  alpha: [1, 2, 3]\n  seed: [0, 1, 2, 3, 4, 5, 6, 7]\n"
+    )
+    args = ["sweep", "s.yaml", "--out", "S", "--workers", "1"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "cinav", *args],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    csv = tmp_path / "S" / "results.csv"
+    deadline = time.monotonic() + 120
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            if csv.is_file() and _rows(csv):
+                proc.send_signal(signal.SIGTERM)
+                break
+            time.sleep(0.05)
+        else:
+            pytest.fail(f"no finished cell before the sweep ended (rc {proc.returncode})")
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 143, err[-2000:]
+    assert "Traceback" not in err
+    assert _hidden_temporaries(tmp_path) == []
+    kept = _rows(csv)
+    # 24 cells of well under a second each: enough that the signal lands before the last
+    assert 1 <= len(kept) < 24
+    assert all(row["status"] == "ok" for row in kept)
+    again = subprocess.run(
+        [sys.executable, "-m", "cinav", *args], cwd=tmp_path, capture_output=True, text=True
+    )
+    assert again.returncode == 0, again.stderr[-2000:]
+    done = _rows(csv)
+    assert len(done) == 24 and all(row["status"] == "ok" for row in done)
+    # the cells finished before the signal are kept as they were, not run again
+    first = {k: r for r in kept for k in [(r["alpha"], r["seed"])]}
+    assert all(
+        r["elapsed_s"] == first[(r["alpha"], r["seed"])]["elapsed_s"]
+        for r in done
+        if (r["alpha"], r["seed"]) in first
+    )

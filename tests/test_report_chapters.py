@@ -26,6 +26,13 @@ def test_places_chapter_quick(places_quick):
     assert all(t <= s for s, t in zip(strict_none, tolerant_none, strict=True))
     assert all(0.0 <= r <= 1.0 for r in walk["online"]["raw_rates"])
     assert "Table 2.1" in res.summary_md and "2.5 unsupervised landmarks" in res.summary_md
+    # figures 2.11–2.13: one landmark per position, EIHA's views as many as table 2.1's run 1
+    lm = walk["landmarks"]
+    assert len(lm["landmark_frames"]) == len(lm["landmark_positions_m"]) >= 2
+    assert len(lm["eiha_frames"]) == walk["convex"]["tables"]["2.1"]["rows"][0]["n_features"]
+    for name in ("2_11_landmarks", "2_12_landmark_views", "2_13_eiha_views"):
+        png = res.figures[f"figure_{name}_walk01.png"]
+        assert png.startswith(b"\x89PNG")
 
 
 def test_places_chapter_gardens_point(places_quick, gardens_point):

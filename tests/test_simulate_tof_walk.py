@@ -256,22 +256,35 @@ def test_thesis_odometry_errs_most_at_the_turns():
 
 
 def test_dense_profile_is_the_walk_of_before_the_profiles():
-    import hashlib
-
     from cinav.simulate.tof_walk import TOF_WALK_PROFILES, _odometry
 
     assert TOF_WALK_PROFILES["dense"] == ToFWalkConfig()
-    # sha256 of the world poses and the odometry written before the capture model existed
-    for (room, path, seed), want in {
-        ("125", "cw", 0): "722a77ee4987b8e35da5",
-        ("126", "zz", 2): "97f0249c1ef36544ac4f",
-        ("empty", "ccw", 1): "6f376d0dfd3f8302db4a",
+    # frames and column sums of the world poses and the odometry, from the code before the
+    # capture model existed (331ebeb^; bit hashes of them differed between numpy builds)
+    for (room, path, seed), (n, w_sum, o_sum) in {
+        ("125", "cw", 0): (
+            268,
+            [1156.309760252, 1342.107305412, 8.557067488],
+            [1183.410954762, 1457.381031624, 21.645076492],
+        ),
+        ("126", "zz", 2): (
+            370,
+            [1406.410130349, 2574.889036051, 579.920445161],
+            [1658.720856137, 2985.791949793, 544.39186264],
+        ),
+        ("empty", "ccw", 1): (
+            276,
+            [1104.563454981, 1511.921930627, 866.066891696],
+            [1107.303710446, 1503.013871215, 876.862238066],
+        ),
     }.items():
         ss_path, ss_odo, _ = np.random.SeedSequence(seed).spawn(3)
         cfg = TOF_WALK_PROFILES["dense"]
         w = _world_poses(room, path, np.random.default_rng(ss_path), cfg)
         o = _odometry(w, np.random.default_rng(ss_odo), cfg.odometry)
-        assert hashlib.sha256(w.tobytes() + o.tobytes()).hexdigest()[:20] == want
+        assert len(w) == len(o) == n
+        np.testing.assert_allclose(w.sum(axis=0), w_sum, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(o.sum(axis=0), o_sum, rtol=0, atol=1e-6)
 
 
 def test_profile_is_chosen_and_recorded_in_walk_json(tmp_path):

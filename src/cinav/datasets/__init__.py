@@ -31,6 +31,7 @@ from cinav.datasets.image_sequence import (
     read_image_sequence,
     read_traversals,
 )
+from cinav.datasets.nav_walk import looks_like_nav_walk, read_nav_walk
 from cinav.datasets.optical_walk import (
     FRAME_SHAPE,
     OpticalTravel,
@@ -41,7 +42,6 @@ from cinav.datasets.optical_walk import (
     read_walk,
     write_travel,
 )
-from cinav.datasets.nav_walk import looks_like_nav_walk, read_nav_walk
 from cinav.datasets.rosbag import looks_like_rosbag, read_rosbag
 from cinav.datasets.sevenscenes import looks_like_sevenscenes, read_sevenscenes
 from cinav.datasets.tof_walk import looks_like_tof_walk, read_tof_walk

@@ -12,6 +12,7 @@ files (``cinav egomotion run --config FILE``). Why each default has its value is
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from cinav._checks import check_int, check_positive, check_real
 from cinav.config import Config
@@ -258,5 +259,5 @@ defaults are for the SR-3000 on a robot (σ 20–60 mm at 3–7 m, table C.1).""
 
 def default_config(planar: bool, **overrides) -> EgomotionConfig:
     """The configuration for robot (``planar``) or hand-held data, with ``overrides``."""
-    base = {} if planar else dict(HANDHELD_DEFAULTS)
+    base: dict[str, Any] = {} if planar else dict(HANDHELD_DEFAULTS)
     return EgomotionConfig(**(base | overrides))

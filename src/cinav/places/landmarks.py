@@ -46,6 +46,7 @@ from cinav.errors import ConfigError, InputError
 __all__ = [
     "LandmarkClassifier",
     "arc_length",
+    "eiha_views",
     "knn_predict",
     "landmark_positions",
     "nearest_landmark",
@@ -106,6 +107,53 @@ def landmark_positions(
     if return_indices:
         return L, np.searchsorted(s, targets).clip(0, len(P) - 1)
     return L
+
+
+def eiha_views(
+    frames: object, *, n_components: int = 230, alpha: float = 5.5, random_state: int = 0
+) -> np.ndarray:
+    """Frames whose PCA coefficients EIHA selects as endmembers (figure 2.13), in EIHA's order.
+
+    The same computation as run 1 of :func:`cinav.places.protocol_convex.convex_protocol`'s
+    EIHA tables: a PCA of ``frames`` (``n_components``, capped by frames − 1 and values),
+    then :class:`cinav.lattice.EIHA` on the coefficients. The thesis shows one such
+    instance beside its hand-picked landmark views (2.4.2): "despite their similarity …
+    these are obtained from a completely unsupervised process", the question that leads
+    to the on-line landmarks of 2.5.
+
+    Parameters
+    ----------
+    frames : array_like, shape (n, h, w) or (n, d)
+        The training travel at the working resolution, travel order.
+    n_components : int, default 230
+    alpha : float, default 5.5
+        EIHA's noise gain (the protocol's ``alpha_low``, standing for the thesis's α = 5).
+    random_state : int
+        EIHA's first endmember (the protocol's run r uses ``seed + r``).
+
+    Returns
+    -------
+    ndarray of intp, shape (n_endmembers,)
+        Indices into ``frames``.
+    """
+    from sklearn.decomposition import PCA
+
+    from cinav.lattice import EIHA
+
+    X = np.asarray(frames, dtype=np.float64)
+    if X.ndim < 2 or len(X) < 2:
+        raise InputError(f"eiha_views: expected at least 2 frames, got shape {X.shape}")
+    X = X.reshape(len(X), -1)
+    if isinstance(n_components, bool) or not isinstance(n_components, (int, np.integer)):
+        raise ConfigError(f"eiha_views: n_components must be an int, got {n_components!r}")
+    if n_components < 1:
+        raise ConfigError(f"eiha_views: n_components must be ≥ 1, got {n_components}")
+    n = int(min(n_components, len(X) - 1, X.shape[1]))
+    # the protocol's own PCA (same solver, same signs): EIHA's lattice tests are not sign
+    # invariant, so any other SVD could pick other endmembers
+    Z = PCA(n, svd_solver="full").fit(X).transform(X)
+    eiha = EIHA(alpha=alpha, random_state=random_state).fit(Z)
+    return np.asarray(eiha.indices_, dtype=np.intp)
 
 
 def nearest_landmark(positions: object, landmarks: object) -> np.ndarray:

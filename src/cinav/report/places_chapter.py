@@ -87,6 +87,89 @@ def _staircases(walk_no: int, tolerant, online) -> dict[str, bytes]:
     }
 
 
+def _landmark_figures(
+    walk, walk_no: int, cfg, seed: int
+) -> tuple[dict[str, Any], dict[str, bytes]]:
+    """Figures 2.11–2.13 of a walk: the landmark positions of the section 2.4 protocol on
+    the plan, travel 1's view at each, and the views EIHA chose in the protocol's run 1."""
+    import numpy as np
+
+    from cinav.places.baselines import prepare_frames
+    from cinav.places.landmarks import eiha_views, landmark_positions, nearest_landmark
+    from cinav.simulate.building import building_for_walk
+    from cinav.viz import png_bytes
+    from cinav.viz.places import landmark_plan_figure, views_figure
+
+    t0 = time.perf_counter()
+    step = cfg.frame_step
+    travel = walk.travels[0]
+    paths_m = [walk.positions(i, cfg.position_source)[::step] / 1000.0 for i in range(len(walk))]
+    L, lm_idx = landmark_positions(paths_m[0], cfg.n_landmarks, return_indices=True)
+    em_idx = eiha_views(
+        prepare_frames(travel[::step], size=cfg.size),
+        n_components=cfg.n_components,
+        alpha=cfg.alpha_low,
+        random_state=cfg.seed,
+    )
+    em_near = nearest_landmark(paths_m[0][em_idx], L) + 1
+    lm_frames, em_frames = (np.asarray(i, dtype=np.intp) * step for i in (lm_idx, em_idx))
+    numbers = travel.numbers
+    tag = f"walk{walk_no:02d}"
+    figures = {
+        f"figure_2_11_landmarks_{tag}.png": png_bytes(
+            landmark_plan_figure(
+                paths_m,
+                L,
+                segments=building_for_walk(walk_no, seed).segments,
+                title=f"walk {walk_no:02d}: {len(L)} landmark positions along travel 1, "
+                f"{len(paths_m)} travels (figure 2.11)",
+            )
+        ),
+        f"figure_2_12_landmark_views_{tag}.png": png_bytes(
+            views_figure(
+                [travel[int(i)] for i in lm_frames],
+                [f"{k + 1}: image {numbers[i]}" for k, i in enumerate(lm_frames)],
+                title=f"walk {walk_no:02d}: the landmark views, travel 1 (figure 2.12)",
+            )
+        ),
+        f"figure_2_13_eiha_views_{tag}.png": png_bytes(
+            views_figure(
+                [travel[int(i)] for i in em_frames],
+                [f"image {numbers[i]} (near {n})" for i, n in zip(em_frames, em_near, strict=True)],
+                title=f"walk {walk_no:02d}: the {len(em_frames)} EIHA endmember views "
+                f"(α = {cfg.alpha_low:g}, run 1 of table 2.1; figure 2.13)",
+            )
+        ),
+    }
+    results = {
+        "landmark_positions_m": np.round(L, 3).tolist(),
+        "landmark_frames": lm_frames.tolist(),
+        "eiha_alpha": cfg.alpha_low,
+        "eiha_frames": em_frames.tolist(),
+        "eiha_nearest_landmark": em_near.tolist(),
+        "seconds": time.perf_counter() - t0,
+    }
+    return results, figures
+
+
+def _landmark_markdown(walk_no: int, lm: dict[str, Any]) -> str:
+    tag = f"walk{walk_no:02d}"
+    n, m = len(lm["landmark_frames"]), len(lm["eiha_frames"])
+    return (
+        f"Figures 2.11–2.13: the {n} landmark positions along travel 1 (evenly spaced by arc "
+        "length, `cinav.places.landmarks.landmark_positions`; the thesis picked 12 by "
+        "hand: laboratory, doors, printers, router closet, couch, crossing, hall), travel 1's "
+        f"view at each, and the {m} views EIHA α = {lm['eiha_alpha']:g} chose from travel 1's "
+        "PCA coefficients in run 1 of table 2.1 (thesis: 10–14 per run), each labelled with "
+        "its nearest landmark ("
+        + ", ".join(map(str, lm["eiha_nearest_landmark"]))
+        + f"; {len(set(lm['eiha_nearest_landmark']))} of the {n} regions).\n\n"
+        f"![landmark positions](figure_2_11_landmarks_{tag}.png) "
+        f"![landmark views](figure_2_12_landmark_views_{tag}.png) "
+        f"![EIHA endmember views](figure_2_13_eiha_views_{tag}.png)"
+    )
+
+
 def _walk_sections(walk_no: int, folder: Path, quick: bool, seed: int) -> dict[str, Any]:
     from cinav.datasets.optical_walk import read_walk
     from cinav.places.protocol_convex import ConvexProtocolConfig, run_convex_protocol
@@ -111,11 +194,12 @@ def _walk_sections(walk_no: int, folder: Path, quick: bool, seed: int) -> dict[s
     convex = run_convex_protocol(walk, cfg)
     out["convex"] = convex.as_dict() | {"seconds": time.perf_counter() - t0}
     out["convex_markdown"] = _demote(convex.to_markdown())
+    out["landmarks"], landmark_figures = _landmark_figures(walk, walk_no, cfg, seed)
     t0 = time.perf_counter()
     online = run_online_protocol(walk, path=walk_no)
     out["online"] = online.as_dict() | {"seconds": time.perf_counter() - t0}
     out["online_markdown"] = _demote(online.to_markdown())
-    out["figures"] = _staircases(walk_no, tolerant, online)
+    out["figures"] = landmark_figures | _staircases(walk_no, tolerant, online)
     return out
 
 
@@ -312,6 +396,8 @@ def run_places_chapter(
                 "**2.4 convex coordinates** (tables 2.1–2.6)",
                 "",
                 sec["convex_markdown"],
+                "",
+                _landmark_markdown(w, sec["landmarks"]),
                 "",
                 "**2.5 unsupervised landmarks** (tables 2.7–2.8)",
                 "",

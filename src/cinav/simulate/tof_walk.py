@@ -312,9 +312,9 @@ def _dense_path(
         ks = rng.integers(2, 6, size=3) if closed else rng.uniform(1.5, 5.0, size=3)
         ph = rng.uniform(0, 2 * np.pi, 3)
         amp = cfg.wobble_m * rng.uniform(0.3, 1.0, 3) / np.sqrt(3)
-        off = sum(
-            a * np.sin(2 * np.pi * k * s / total + f) for a, k, f in zip(amp, ks, ph, strict=True)
-        )
+        abc = zip(amp, ks, ph, strict=True)
+        waves = [a * np.sin(2 * np.pi * k * s / total + f) for a, k, f in abc]
+        off = np.sum(waves, axis=0)
         p = p + nrm * off[:, None]
     p = _smooth(p, max(int(cfg.corner_window_m / 0.01), 1), closed)
     if closed:

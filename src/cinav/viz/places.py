@@ -1,4 +1,5 @@
-"""Figures of the on-robot chapter-2 experiments: figures 2.4/2.7, 2.6/2.9 and C.12.
+"""Figures of chapter 2: the landmarks of 2.4 (figures 2.11–2.13) and the on-robot
+experiments (figures 2.4/2.7, 2.6/2.9 and C.12).
 
 Plain :class:`matplotlib.figure.Figure` objects (no pyplot, no backend chosen): render them
 with :func:`cinav.viz.staircase.png_bytes`.
@@ -10,7 +11,123 @@ import math
 
 import numpy as np
 
-__all__ = ["lab_paths_figure", "recognition_area_figure", "robot_staircase_figure"]
+from cinav.errors import InputError
+
+__all__ = [
+    "lab_paths_figure",
+    "landmark_plan_figure",
+    "recognition_area_figure",
+    "robot_staircase_figure",
+    "views_figure",
+]
+
+#: how each kind of plan segment is drawn: (colour, line width); kinds not listed are skipped
+_PLAN_STYLE = {
+    "wall": ("0.45", 0.9),
+    "window": ("tab:cyan", 1.2),
+    "glass": ("tab:cyan", 0.8),
+    "door": ("tab:brown", 1.6),
+    "lintel": ("0.45", 0.9),
+    "box": ("0.7", 0.8),
+    "stairs": ("0.6", 0.6),
+}
+
+
+def landmark_plan_figure(paths, landmarks, *, segments=(), title: str = ""):
+    """Figure 2.11: the landmark positions, numbered, and every travel's path on the plan.
+
+    Parameters
+    ----------
+    paths : sequence of array_like, each (n_t, 2)
+        The travels' positions in the plan, metres; the first is the training travel.
+    landmarks : array_like, shape (k, 2)
+        Landmark positions, metres, labelled 1 … k as in the thesis.
+    segments : iterable
+        The floor plan: objects with ``a``, ``b`` (end points, metres) and ``kind`` (one of
+        :data:`cinav.simulate.building.SEGMENT_KINDS`), e.g. ``Building.segments``.
+    title : str
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes; the landmarks are the line with gid ``"landmarks"``.
+    """
+    from matplotlib.collections import LineCollection
+    from matplotlib.figure import Figure
+
+    L = np.asarray(landmarks, dtype=np.float64).reshape(-1, 2)
+    P = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in paths]
+    fig = Figure(figsize=(6.5, 6.0))
+    ax = fig.add_subplot()
+    by_kind: dict[str, list] = {}
+    for s in segments:
+        by_kind.setdefault(getattr(s, "kind", "wall"), []).append((s.a, s.b))
+    for kind, lines in by_kind.items():
+        if kind in _PLAN_STYLE:
+            colour, lw = _PLAN_STYLE[kind]
+            ax.add_collection(LineCollection(lines, colors=colour, linewidths=lw, gid=kind))
+    for k, p in enumerate(P):
+        ax.plot(p[:, 0], p[:, 1], lw=1.2 if k == 0 else 0.6, alpha=1.0 if k == 0 else 0.6,
+                label="travel 1 (training)" if k == 0 else ("other travels" if k == 1 else None),
+                color="tab:blue" if k == 0 else "tab:orange")  # fmt: skip
+    ax.plot(L[:, 0], L[:, 1], "o", ms=7, mfc="tab:red", mec="k", gid="landmarks",
+            label=f"{len(L)} landmark positions")  # fmt: skip
+    for i, (x, y) in enumerate(L):
+        ax.annotate(str(i + 1), (x, y), fontsize=8, fontweight="bold", xytext=(5, 5),
+                    textcoords="offset points")  # fmt: skip
+    pts = np.vstack([L, *P])
+    lo, hi = pts.min(axis=0) - 2.0, pts.max(axis=0) + 2.0
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    return fig
+
+
+def views_figure(views, labels, *, ncols: int = 4, title: str = ""):
+    """Figures 2.12 / 2.13: camera views in a grid, one titled panel each.
+
+    Parameters
+    ----------
+    views : sequence of ndarray, each (h, w) grey levels 0–255
+    labels : sequence of str, one per view
+    ncols : int
+    title : str
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        ``ceil(n / ncols)`` rows of ``min(n, ncols)`` axes; the unused ones are hidden.
+    """
+    from matplotlib.figure import Figure
+
+    views = [np.asarray(v) for v in views]
+    if len(labels) != len(views):
+        raise InputError(f"views_figure: {len(views)} views but {len(labels)} labels")
+    n = max(1, len(views))
+    ncols = max(1, min(int(ncols), n))
+    nrows = -(-n // ncols)
+    aspect = views[0].shape[1] / views[0].shape[0] if views else 2.6
+    fig = Figure(figsize=(ncols * 1.0 * min(aspect, 3.0) + 0.2, nrows * 1.25 + 0.4))
+    axes = fig.subplots(nrows, ncols, squeeze=False)
+    for ax, v, label in zip(axes.ravel(), views, labels, strict=False):
+        ax.imshow(v, cmap="gray", vmin=0, vmax=255, interpolation="antialiased")
+        ax.set_title(label, fontsize=7)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    for ax in axes.ravel()[len(views) :]:
+        ax.set_visible(False)
+    # fixed margins: tight_layout would cost more than drawing the images
+    top = 1.0 - (0.45 if title else 0.25) / fig.get_figheight()
+    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=top, wspace=0.04,
+                        hspace=0.3 / 1.0)  # fmt: skip
+    if title:
+        fig.suptitle(title, fontsize=9)
+    return fig
 
 
 def robot_staircase_figure(result, *, title: str = ""):
