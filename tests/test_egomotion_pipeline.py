@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cinav import ConfigError
+from cinav import ConfigError, InputError
 from cinav.egomotion.pipeline import EgomotionConfig, run_egomotion
 from cinav.simulate.tof_walk import simulate_tof_travel
 
@@ -207,3 +207,43 @@ def test_warm_started_400_codevectors_do_not_freeze_the_motion():
     est = np.diff(res.poses[:, 0])
     true = np.diff(walk.true_poses[:, 0])
     assert abs(np.mean(est - true)) < 30.0  # mm per step, along the walk
+
+
+@pytest.mark.parametrize("method", ["es", "es-p2pl"])
+def test_preparing_ahead_in_a_thread_gives_the_same_path_to_the_bit(walk, method):
+    from cinav.datasets.depth_sequence import planar_to_matrices
+
+    truth, frames = walk
+    cfg = EgomotionConfig(method=method, codebook=100)
+    odo = planar_to_matrices(truth.odometry) if method == "es-p2pl" else None
+    seen: list[int] = []
+    ahead = run_egomotion(frames, cfg, odometry=odo, prepare_ahead=True, progress=seen.append)
+    inline = run_egomotion(frames, cfg, odometry=odo, prepare_ahead=False)
+    assert seen == list(range(len(frames)))
+    np.testing.assert_array_equal(ahead.matrices, inline.matrices)
+    np.testing.assert_array_equal(ahead.degenerate, inline.degenerate)
+    np.testing.assert_array_equal(ahead.n_points, inline.n_points)
+    assert ahead.codebook_seconds > 0 and inline.codebook_seconds > 0
+
+
+def test_preparing_ahead_is_refused_with_the_warm_start_and_checked(walk):
+    from cinav.egomotion.odometry import Egomotion
+
+    _, frames = walk
+    warm = EgomotionConfig(method="es", codebook=50, ng_warm_start=True)
+    with pytest.raises(ConfigError, match="warm start"):
+        run_egomotion(frames[:3], warm, prepare_ahead=True)
+    ego = Egomotion(warm)
+    assert not ego.prepares_ahead
+    with pytest.raises(ConfigError, match="frame 1 cannot be prepared before frame 0"):
+        ego.prepare(frames[1], 1)
+    ego.register_frame(frames[0])
+    cold = Egomotion(EgomotionConfig(method="es", codebook=50))
+    assert cold.prepares_ahead
+    later = cold.prepare(frames[2], 2)
+    with pytest.raises(ConfigError, match="frame 0 was given frame 2's preparation"):
+        cold.register_frame(frames[2], prepared=later)
+    # a run whose frames fail in the worker thread names the frame, as inline
+    with pytest.raises(InputError, match="frame 1"):
+        bad = [frames[0], np.zeros((4, 2))]
+        run_egomotion(bad, EgomotionConfig(method="es"), prepare_ahead=True)

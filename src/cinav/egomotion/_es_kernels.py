@@ -2,6 +2,9 @@
 search (:mod:`cinav.egomotion.evolution_strategy`) and the Neural Gas rank updates
 (:mod:`cinav.egomotion.neural_gas`).
 
+The entry kernels release the GIL (``nogil``): :func:`cinav.egomotion.pipeline.run_egomotion`
+fits the next frame's codebook in a thread while the ES registers the current one.
+
 Each kernel has a numpy twin in the module that calls it, doing the same floating-point
 operations in the same order; the tests check that the twins agree. Random numbers are never
 drawn here: the callers draw them with the numpy Generator and pass them in, so both twins
@@ -377,7 +380,7 @@ if HAVE_NUMBA:
             return np.median(buf)
         return np.mean(buf)
 
-    @njit(cache=True)
+    @njit(cache=True, nogil=True)
     def fitness_batch(src, d, hs, dof, use_median, lo, gh, inv_h, dims, start, pts, cbeg, cend,
                       cpts):  # fmt: skip
         # pragma: no cover - compiled
@@ -417,7 +420,7 @@ if HAVE_NUMBA:
                 return False
         return True
 
-    @njit(cache=True)
+    @njit(cache=True, nogil=True)
     def run_generations(
         src, d, parents, pfit, first, offs, noise, sig, dof, use_median, delta, theta_tol,
         lo, gh, inv_h, dims, start, pts, cbeg, cend, cpts, history, h0,
@@ -491,7 +494,7 @@ if HAVE_NUMBA:
                     kk += 1
         return kk
 
-    @njit(cache=True)
+    @njit(cache=True, nogil=True)
     def ng_batch(x, w, lams, kmaxs):  # pragma: no cover - compiled
         """Batch Neural Gas epochs in place on ``w``; ranks beyond ``kmaxs[e]`` get weight 0."""
         n, dim = x.shape
@@ -526,7 +529,7 @@ if HAVE_NUMBA:
                         w[i, j] = num[i, j] / den[i]
         return w
 
-    @njit(cache=True)
+    @njit(cache=True, nogil=True)
     def ng_online(x, w, order_idx, e_t, l_t):  # pragma: no cover - compiled
         """Online Neural Gas (eq. B.5) in place on ``w``: sample ``x[order_idx[t]]`` at step t."""
         k, dim = w.shape

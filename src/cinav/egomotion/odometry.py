@@ -48,7 +48,7 @@ from cinav.tof.mount import Mount
 if TYPE_CHECKING:
     from cinav.egomotion.manhattan import ManhattanHeading
 
-__all__ = ["CodebookCache", "Egomotion", "StepResult", "register_step"]
+__all__ = ["CodebookCache", "Egomotion", "PreparedFrame", "StepResult", "register_step"]
 
 _DENSE_VOXEL_MM = 20.0  # es-dense's target cells
 _MANHATTAN_K = 50  # neighbours of a normal for the wall heading (σ 0.4° vs 0.6° with 20)
@@ -85,6 +85,31 @@ class StepResult:
     observability: float
     n_points: int
     new_keyframe: bool
+
+
+@dataclass(frozen=True)
+class PreparedFrame:
+    """A frame through the stages that need only the frame itself (:meth:`Egomotion.prepare`):
+    the filtered cloud (eq. 3.1) and its codebook (Algorithm 3.1 steps 2–3).
+
+    Attributes
+    ----------
+    index : int
+        The frame's index in the run.
+    cloud : ndarray (n, 3), mm
+    code : ndarray (k, 2 or 3) or None
+        The codebook (None: too few points, or a method that registers no codebooks).
+    codebook_seconds : float
+        The codebook's fit time (the cached fit's, when taken from a :class:`CodebookCache`).
+    reused : bool
+        The codebook came from the cache.
+    """
+
+    index: int
+    cloud: np.ndarray
+    code: np.ndarray | None
+    codebook_seconds: float
+    reused: bool
 
 
 @dataclass
@@ -382,7 +407,51 @@ class Egomotion:
         """``"planar"`` or ``"6dof"``."""
         return "planar" if self.planar else "6dof"
 
-    def register_frame(self, frame, odometry_step: np.ndarray | None = None) -> StepResult:
+    @property
+    def registers_codebooks(self) -> bool:
+        """The method registers Neural Gas / SOM codebooks (the thesis's and ``es-*``)."""
+        return self._codebooks
+
+    @property
+    def prepares_ahead(self) -> bool:
+        """Whether :meth:`prepare` may run for later frames before this one is registered.
+
+        True unless the Neural Gas warm start is on: the warm start fits a frame's codebook
+        from the previous frame's, so it must wait for it.
+        """
+        return not (self.config.ng_warm_start and self.config.codebook_kind != "som")
+
+    def prepare(self, frame, index: int) -> PreparedFrame:
+        """The stages of frame ``index`` that need only the frame: filter and codebook.
+
+        Changes no state of the run (except the shared :class:`CodebookCache`), so it may
+        run in another thread, ahead of :meth:`register_frame` (see :attr:`prepares_ahead`;
+        with the warm start only for the next frame to register).
+
+        Parameters
+        ----------
+        frame : (n, 3) ndarray, mm, or the five (144, 176) ToF arrays
+        index : int
+            The frame's index in the run (its Neural Gas seed is ``config.seed + index``).
+        """
+        if not self.prepares_ahead and index != len(self.n_points):
+            raise ConfigError(
+                f"prepare: frame {index} cannot be prepared before frame {len(self.n_points)} "
+                "is registered (the Neural Gas warm start starts from the previous codebook)"
+            )
+        cloud = as_cloud(frame, self.mount, index)
+        cfg = self.config
+        ok = len(cloud) >= max(cfg.min_points, cfg.codebook if not self._refine else 0)
+        code, sec, reused = self._codebook(cloud, ok, index)
+        return PreparedFrame(index, cloud, code, sec, reused)
+
+    def register_frame(
+        self,
+        frame,
+        odometry_step: np.ndarray | None = None,
+        *,
+        prepared: PreparedFrame | None = None,
+    ) -> StepResult:
         """Take one frame through the stages; return its pose.
 
         Parameters
@@ -392,13 +461,24 @@ class Egomotion:
         odometry_step : (4, 4) ndarray, optional
             The odometry's motion since the previous frame, translation in mm (the clouds'
             unit); needed from frame 1 on with ``prior="odometry"``.
+        prepared : PreparedFrame, optional
+            This frame's :meth:`prepare`, done earlier (e.g. in another thread); done here
+            when not given.
         """
         i = len(self.n_points)
-        cloud = as_cloud(frame, self.mount, i)
+        if prepared is None:
+            prepared = self.prepare(frame, i)
+        elif prepared.index != i:
+            raise ConfigError(
+                f"register_frame: frame {i} was given frame {prepared.index}'s preparation"
+            )
+        cloud, code = prepared.cloud, prepared.code
+        self.codebook_seconds += prepared.codebook_seconds
+        if prepared.reused:
+            self.reused_codebook_seconds += prepared.codebook_seconds
         self.n_points.append(len(cloud))
         cfg = self.config
         ok = len(cloud) >= max(cfg.min_points, cfg.codebook if not self._refine else 0)
-        code = self._codebook(cloud, ok, i)
         if i == 0:
             return self._first_frame(cloud, ok, code)
         M_prior = self._prior_step(odometry_step, i)
@@ -446,9 +526,12 @@ class Egomotion:
             new_key = self._key is not None
         return StepResult(0, np.eye(4), np.eye(4), not ok, 1.0, len(cloud), new_key)
 
-    def _codebook(self, cloud: np.ndarray, ok: bool, i: int) -> np.ndarray | None:
+    def _codebook(
+        self, cloud: np.ndarray, ok: bool, i: int
+    ) -> tuple[np.ndarray | None, float, bool]:
         """The frame's codebook, for the methods that register them: Neural Gas (appendix
-        B.2) or, with ``codebook_kind="som"``, a SOM (B.1).
+        B.2) or, with ``codebook_kind="som"``, a SOM (B.1); with its fit seconds and whether
+        it came from the cache.
 
         A warm start begins from the previous frame's codebook and anneals λ over 3 epochs
         from half the codebook size, the cold start's first λ (appendix B.2's schedule), so
@@ -459,20 +542,15 @@ class Egomotion:
         """
         cfg = self.config
         if not (ok and len(cloud) >= cfg.codebook and self._codebooks):
-            return None
+            return None, 0.0, False
         if self._cache is None:
             t0 = time.perf_counter()
             fitted = self._fit_codebook(cloud, i)
-            self.codebook_seconds += time.perf_counter() - t0
-            return fitted
+            return fitted, time.perf_counter() - t0, False
         warm = cfg.ng_warm_start and cfg.codebook_kind != "som"
         key = (i, cfg.codebook_kind, cfg.codebook, cfg.ng_mode, cfg.ng_epochs, cfg.seed,
                self.planar, warm, cfg.min_points, self._refine)  # fmt: skip
-        code, sec, reused = self._cache.get(key, cloud, lambda: self._fit_codebook(cloud, i))
-        self.codebook_seconds += sec
-        if reused:
-            self.reused_codebook_seconds += sec
-        return code
+        return self._cache.get(key, cloud, lambda: self._fit_codebook(cloud, i))
 
     def _fit_codebook(self, cloud: np.ndarray, i: int) -> np.ndarray:
         from cinav.egomotion.neural_gas import NeuralGas

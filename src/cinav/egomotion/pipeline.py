@@ -46,8 +46,10 @@ result files. :class:`EgomotionConfig`, :func:`default_config` and :func:`regist
 
 from __future__ import annotations
 
+import os
 import time
-from collections.abc import Iterable, Sequence
+from collections import deque
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -61,8 +63,10 @@ from cinav.egomotion.config import EgomotionConfig as EgomotionConfig
 from cinav.egomotion.config import default_config as default_config
 from cinav.egomotion.odometry import CodebookCache as CodebookCache
 from cinav.egomotion.odometry import Egomotion as Egomotion
+from cinav.egomotion.odometry import PreparedFrame as PreparedFrame
 from cinav.egomotion.odometry import StepResult as StepResult
 from cinav.egomotion.odometry import register_step as register_step
+from cinav.errors import ConfigError
 from cinav.geometry import matrices_m_to_mm, matrices_mm_to_m, planar_path
 from cinav.tof.mount import Mount
 
@@ -76,6 +80,7 @@ __all__ = [
     "Egomotion",
     "EgomotionConfig",
     "EgomotionResult",
+    "PreparedFrame",
     "StepResult",
     "default_config",
     "register_step",
@@ -167,6 +172,7 @@ def run_egomotion(
     planar: bool | None = None,
     progress=None,
     codebook_cache: CodebookCache | None = None,
+    prepare_ahead: bool | None = None,
 ) -> EgomotionResult:
     """Estimate the path from depth frames (Algorithm 3.1, and cinav's methods).
 
@@ -188,6 +194,12 @@ def run_egomotion(
         Called with the frame index after each frame.
     codebook_cache : CodebookCache, optional
         Codebooks shared with other runs over the same frames (fitted once per frame).
+    prepare_ahead : bool, optional
+        Filter the next frame and fit its codebook in a second thread while the current one
+        registers (:meth:`Egomotion.prepare`; the numba kernels release the GIL). The path
+        is the same to the bit either way: each frame's codebook depends on the frame and
+        its seed alone. Default: on where the process may use two or more CPUs and the
+        method registers codebooks without the warm start (:attr:`Egomotion.prepares_ahead`).
     """
     cfg = config or EgomotionConfig()
     if odometry is None:
@@ -204,13 +216,17 @@ def run_egomotion(
         codebook_cache=codebook_cache,
     )
     odo = None if odometry is None else matrices_m_to_mm(odometry)  # the clouds' unit
+    if prepare_ahead is None:
+        prepare_ahead = ego.prepares_ahead and ego.registers_codebooks and usable_cpus() >= 2
+    elif prepare_ahead and not ego.prepares_ahead:
+        raise ConfigError("prepare_ahead: the Neural Gas warm start needs the previous codebook")
     t0 = time.perf_counter()
-    for i, frame in enumerate(frames):
+    for i, (frame, prepared) in enumerate(_prepared(ego, frames, bool(prepare_ahead))):
         step = None
         # odo is None only without odometry, and then Egomotion refuses prior="odometry"
         if odo is not None and ego.prior == "odometry" and i > 0:
             step = np.linalg.inv(odo[i - 1]) @ odo[i]
-        ego.register_frame(frame, step)
+        ego.register_frame(frame, step, prepared=prepared)
         if progress:
             progress(i)
     W, steps = ego.trajectory_mm()
@@ -229,3 +245,48 @@ def run_egomotion(
         codebook_seconds=ego.codebook_seconds,
         reused_codebook_seconds=ego.reused_codebook_seconds,
     )
+
+
+def usable_cpus() -> int:
+    """CPUs this process may run on (its affinity where the platform tells it)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _prepared(
+    ego: Egomotion, frames: Iterable, ahead: bool
+) -> Iterator[tuple[object, PreparedFrame | None]]:
+    """``(frame, its preparation)`` in order; with ``ahead``, each next frame is prepared in
+    one worker thread while the caller registers the current one (at most one frame ahead,
+    so a lazy reader is never read far ahead)."""
+    if not ahead:
+        for frame in frames:
+            yield frame, None
+        return
+    from concurrent.futures import Future, ThreadPoolExecutor
+
+    it = iter(frames)
+    with ThreadPoolExecutor(1, thread_name_prefix="cinav-prepare") as pool:
+        pending: deque[tuple[object, Future[PreparedFrame]]] = deque()
+
+        def submit(index: int) -> None:
+            frame = next(it, _END)
+            if frame is not _END:
+                pending.append((frame, pool.submit(ego.prepare, frame, index)))
+
+        submit(0)
+        i = 0
+        try:
+            while pending:
+                frame, fut = pending.popleft()
+                submit(i + 1)  # the next frame is filtered and quantised meanwhile
+                yield frame, fut.result()
+                i += 1
+        finally:
+            for _, fut in pending:
+                fut.cancel()
+
+
+_END = object()
