@@ -46,8 +46,13 @@ def _interrupt_while_writing(args: list[str], root: Path, sig: int) -> subproces
 def test_simulate_optical_walk_interrupted_leaves_no_temporary(tmp_path, sig, code):
     args = ["simulate", "optical-walk", "--walk", "1", "--travels", "2", "--out", "walk"]
     done = _interrupt_while_writing(args, tmp_path, sig)
-    assert done.returncode == code, done.stderr
     assert "Traceback" not in done.stderr
+    if done.returncode == 0:
+        # Under load the signal can land after the last file was renamed into place, while
+        # the interpreter shuts down: then the walk must be complete.
+        assert (tmp_path / "walk" / "walk.json").is_file(), done.stdout
+    else:
+        assert done.returncode == code, done.stderr
     assert _hidden_temporaries(tmp_path) == []
     travels = sorted(p for p in (tmp_path / "walk").glob("*") if p.is_dir())
     for travel in travels:  # any travel that exists is complete
