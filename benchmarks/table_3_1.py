@@ -67,6 +67,7 @@ def main(argv: list[str] | None = None) -> int:
         line["es final"] = 1000 * rows["es"]["final_error_m"]
         line["odo final"] = 1000 * rows["odometry"]["final_error_m"]
         line["worst corner"] = c["worst_corner_deg"]
+        line["worst turn"] = c["worst_turn_deg"]
         line["claims"] = "".join(
             "✓" if c[k] else "✗" for k in ("mean_ok", "final_ok", "below_peers", "corners_ok")
         )
@@ -78,12 +79,13 @@ def main(argv: list[str] | None = None) -> int:
         [[_fmt(v) for v in line.values()] for line in table],
         notes=[
             "claims: ES mean ≤ 1.5×odometry, final ≤ odometry, below every 3-D peer, "
-            "heading ≤ 10° after each corner"
+            "heading ≤ 10° after each corner; worst turn: the largest error of the turn "
+            "over one corner (beside the claims, not one of them)"
         ],
     )
     summary = {
         k: int(sum(bool(c[k]) for c in claims.values()))
-        for k in ("mean_ok", "final_ok", "below_peers", "corners_ok")
+        for k in ("mean_ok", "final_ok", "below_peers", "corners_ok", "turns_ok")
     }
     means = {
         name: float(np.mean([r["rows"][name]["mean_error_m"] for r in merged.values()]) * 1000)

@@ -85,16 +85,19 @@ def test_corner_heading_errors_by_hand():
     assert exact["heading_error"] == 0.0
 
 
-def _row(mean: float, final: float, corners: list[float] = ()) -> dict:
+def _row(mean: float, final: float, corners: list[float] = (), turns: list[float] = ()) -> dict:
+    turns = list(turns) or list(corners)
     return {
         "mean_error_m": mean,
         "final_error_m": final,
-        "corners": [{"heading_error": c} for c in corners],
+        "corners": [
+            {"heading_error": c, "turn_error": t} for c, t in zip(corners, turns, strict=True)
+        ],
     }
 
 
 def test_thesis_claims_by_hand():
-    rows = {"odometry": _row(2.0, 4.0), "es": _row(2.8, 3.0, [4.0, -9.0])}
+    rows = {"odometry": _row(2.0, 4.0), "es": _row(2.8, 3.0, [4.0, -9.0], [4.0, -13.0])}
     rows |= {f"{p}-3d": _row(3.0 + k, 5.0) for k, p in enumerate(("besl", "zinsser", "jost"))}
     rows["chow-3d"] = _row(2.5, 5.0)
     c = thesis_claims({"rows": rows})
@@ -102,6 +105,10 @@ def test_thesis_claims_by_hand():
     assert c["final_ratio"] == pytest.approx(0.75) and c["final_ok"]
     assert c["best_peer"] == "chow-3d" and c["below_peers"] is False
     assert c["worst_corner_deg"] == 9.0 and c["corners_ok"]
+    assert c["worst_turn_deg"] == 13.0 and c["turns_ok"] is False
+    late = _row(2.8, 3.0, [2.0, 30.0, 31.0], [2.0, 28.0, 1.0])  # one misread corner
+    c = thesis_claims({"rows": rows | {"es": late}})
+    assert c["corners_ok"] is False and c["worst_turn_deg"] == 28.0
     with pytest.raises(ConfigError):
         thesis_claims({"rows": {"odometry": _row(1, 1)}})
 

@@ -16,6 +16,12 @@ table 3.1, figure 3.8), as the figures of the ES-fidelity issue state them:
   3-D, so the ``-3d`` rows when present, else the planar ones);
 * the path turns at every corner: heading error ≤ 10° after each corner
   (:func:`~cinav.egomotion.overlap.corner_heading_errors`).
+
+"Heading error after each corner" has two readings, and both are reported. The claim
+(``corners_ok``) is the strict one: the path's absolute heading three frames after each
+corner, which carries every earlier corner's error (what figure 3.8 shows). Beside it,
+``turns_ok`` asks only whether the path turns through each corner as the true one does (the
+turn over the corner within 10°), so that one misread corner does not fail every later one.
 """
 
 from __future__ import annotations
@@ -191,7 +197,9 @@ def thesis_claims(result: dict[str, Any], es_row: str = "es") -> dict[str, Any]:
     ``peers`` (the rows compared), ``best_peer`` and ``below_peers`` (ES mean below every
     peer's), ``worst_corner_deg`` (largest |heading error| after a corner; ≤ 10) and
     ``corners_ok``; each claim's boolean under ``mean_ok``, ``final_ok``, ``below_peers``,
-    ``corners_ok``; None where a row is missing.
+    ``corners_ok``; None where a row is missing. Beside the claims, not one of them:
+    ``worst_turn_deg`` (largest |turn error| over one corner) and ``turns_ok`` (≤ 10°), the
+    per-corner reading of figure 3.8 (module docstring).
     """
     rows = result["rows"]
     odo, es = rows["odometry"], rows.get(es_row)
@@ -216,4 +224,7 @@ def thesis_claims(result: dict[str, Any], es_row: str = "es") -> dict[str, Any]:
     worst = max((abs(c["heading_error"]) for c in corners), default=None)
     out["worst_corner_deg"] = worst
     out["corners_ok"] = None if worst is None else worst <= CORNER_TOLERANCE_DEG
+    worst_turn = max((abs(c["turn_error"]) for c in corners), default=None)
+    out["worst_turn_deg"] = worst_turn
+    out["turns_ok"] = None if worst_turn is None else worst_turn <= CORNER_TOLERANCE_DEG
     return out

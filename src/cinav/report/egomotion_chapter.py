@@ -347,6 +347,11 @@ def _claim_rows(merged: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
                     if c["worst_corner_deg"] is None
                     else f"{c['worst_corner_deg']:.0f}° {mark(c['corners_ok'])}"
                 ),
+                "worst_turn": (
+                    None
+                    if c["worst_turn_deg"] is None
+                    else f"{c['worst_turn_deg']:.0f}° {mark(c['turns_ok'])}"
+                ),
                 "claims": c,
             }
         )
@@ -593,7 +598,9 @@ def run_egomotion_chapter(
         "figure 3.8's path keeps the shape of the true one. Checked here as: ES mean ≤ 1.5 × "
         "odometry's, final ≤ odometry's, mean below the best of the four 3-D peers, heading "
         "error ≤ 10° after each corner. `benchmarks/table_3_1.py` runs the same check on "
-        "seeds 0–2 (benchmarks/NOTES.md).",
+        "seeds 0–2 (benchmarks/NOTES.md). The corner claim reads the absolute heading, "
+        "which carries every earlier corner's error; beside it, the worst turn is the largest "
+        "error of the turn over a single corner (does the path turn at each corner?).",
         "",
         table(
             claims,
@@ -607,6 +614,7 @@ def run_egomotion_chapter(
                 ("best_peer", "best 3-D peer (mean)"),
                 ("below_peers", "ES below peers"),
                 ("worst_corner", "worst corner (≤ 10°)"),
+                ("worst_turn", "worst turn (≤ 10°)"),
             ],
         ),
         "",
