@@ -2,7 +2,11 @@
 
 1. Speed: views/s of dual-LHAM recognition (binarisation + recall of a query against a
    100-view map of 628×242 simulated images), strict and tolerant recall; goal ≥ 500 views/s.
-2. If ``shared/data/places/gardens_point_walking`` exists: recall@1 within ±2 frames on
+2. The live localiser (C.4.1's program, :class:`cinav.places.localiser.Localiser`): frames/s
+   of ``Localiser.step`` (resize + features or binarisation + recall + voting filter) on
+   628×242 simulated frames against a 100-place map; goals ≥ 100 frames/s for the LHAM and
+   ≥ 25 for HOG and DCT (:data:`LOCALISER_GOALS`).
+3. If ``shared/data/places/gardens_point_walking`` exists: recall@1 within ±2 frames on
    day_left→day_right and day_right→night_right for every entry of :data:`METHODS`.
 
 Add a method by appending ``(name, fn)`` to :data:`METHODS`, where
@@ -46,6 +50,16 @@ METHODS: list[tuple[str, MatchFn]] = [
 
 PAIRS = (("day_left", "day_right"), ("day_right", "night_right"))
 GOAL_VIEWS_PER_S = 500.0
+
+#: (label, map method, build_map options, goal frames/s) of the live-localiser section
+LOCALISER_GOALS: tuple[tuple[str, str, dict, float], ...] = (
+    ("LHAM strict", "lham", {"tolerance": 0.0}, 100.0),
+    ("LHAM tolerant 0.5", "lham", {"tolerance": 0.5}, 100.0),
+    ("HOG", "hog", {}, 25.0),
+    ("DCT", "dct", {}, 25.0),
+    ("patch-normalised", "patchnorm", {}, 25.0),
+    ("DCT, on-line EIHA landmarks", "dct-online", {}, 25.0),
+)
 
 
 def recall_at_1(pred: np.ndarray, window: int = 2) -> float:
@@ -112,6 +126,60 @@ def speed(seed: int, quick: bool) -> list[dict]:
     return rows
 
 
+def localiser(seed: int, quick: bool) -> list[dict]:
+    """Frames/s of :meth:`Localiser.step` with the voting filter, 100-place maps."""
+    from cinav.places.localiser import Localiser, build_map
+    from cinav.simulate.optical_walk import simulate_travel
+
+    n_map, n_query = 100, 60 if quick else 300
+    ref = simulate_travel(1, travel=1, seed=seed, max_frames=2 * n_map)
+    qry = simulate_travel(1, travel=2, seed=seed, max_frames=n_query)
+    map_frames = [ref.frames[i] for i in range(2 * n_map)]
+    queries = [qry.frames[i] for i in range(n_query)]
+    rows = []
+    for label, method, options, goal in LOCALISER_GOALS:
+        every = None if method == "dct-online" else 2
+        t = time.perf_counter()
+        place_map = build_map(map_frames, method, every=every, **options)
+        build_s = time.perf_counter() - t
+        loc = Localiser(place_map, filter="vote")
+        loc.step(queries[0])  # warm-up (compiled kernels, feature set-up)
+        loc.reset()
+        t = time.perf_counter()
+        steps = [loc.step(q) for q in queries]
+        fps = len(queries) / (time.perf_counter() - t)
+        rows.append(
+            {
+                "method": label,
+                "map_method": method,
+                "places": place_map.n_places,
+                "build_s": build_s,
+                "frames_per_s": fps,
+                "answered": float(np.mean([s.place >= 0 for s in steps])),
+                "goal": goal,
+                "status": "PASS" if fps >= goal else "MISS",
+            }
+        )
+    print_table(
+        "live localiser (Localiser.step, vote filter), 628×242 frames",
+        ["method", "places", "build s", "frames/s", "answered", "goal", "status"],
+        [
+            [
+                r["method"],
+                r["places"],
+                f"{r['build_s']:.1f}",
+                f"{r['frames_per_s']:.0f}",
+                f"{r['answered']:.2f}",
+                f"≥ {r['goal']:.0f}",
+                r["status"],
+            ]
+            for r in rows
+        ],
+        notes=["dct-online picks its own landmarks from the 200 map frames (2.5)"],
+    )
+    return rows
+
+
 def gardens_point() -> list[dict] | None:
     folder = shared_data("places", "gardens_point_walking")
     if folder is None or not os.path.isdir(folder):
@@ -166,6 +234,7 @@ def main() -> None:
         "quick": args.quick,
         "machine": info,
         "speed": speed(args.seed, args.quick),
+        "localiser": localiser(args.seed, args.quick),
         "gardens_point": gardens_point(),
     }
     note = load_note(load)
