@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from cinav.errors import ConfigError, InputError
-from cinav.places.filters import enhance_contrast, sequence_filter, sequence_scores, vote_filter
+from cinav.places.filters import (
+    enhance_contrast,
+    error_structure,
+    sequence_filter,
+    sequence_scores,
+    vote_filter,
+)
 
 
 def test_vote_filter_hand_worked_sequence():
@@ -85,3 +91,24 @@ def test_sequence_filter_causal_uses_only_the_past():
     a = sequence_filter(D, causal=True, enhance=None)
     b = sequence_filter(D2, causal=True, enhance=None)
     assert np.array_equal(a[:30], b[:30])
+
+
+def test_error_structure_bounds_what_the_vote_repairs():
+    rng = np.random.default_rng(0)
+    truth = np.repeat(np.arange(20), 15)
+    flicker = truth.copy()
+    flicker[rng.choice(np.arange(2, truth.size), 30, replace=False)] += 1  # scattered errors
+    runs = truth.copy()
+    runs[90:105] += 1  # the same number of wrong frames in two runs, each within one landmark
+    runs[150:165] += 1
+    e_f, e_r = error_structure(flicker, truth), error_structure(runs, truth)
+    assert e_f["wrong_frames"] == e_r["wrong_frames"] == 30
+    assert e_r["mean_wrong_run"] == e_r["max_wrong_run"] == 15 and e_r["isolated"] == 0.0
+    assert e_f["isolated"] > 0.05 and e_f["off_by_one"] == e_r["off_by_one"] == 1.0
+    for rec, e in ((flicker, e_f), (runs, e_r)):
+        repaired = np.mean(vote_filter(rec) == truth) - e["correct"]
+        assert repaired <= e["isolated"] + 1e-12  # never more than the isolated errors
+    assert np.mean(vote_filter(flicker) == truth) > e_f["correct"]
+    assert np.mean(vote_filter(runs) == truth) <= e_r["correct"]
+    with pytest.raises(InputError):
+        error_structure([0, 1], [0])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cinav.errors import ConfigError
+from cinav.errors import CinavError, ConfigError
 from cinav.places.online import OnlineLandmarks, assign_landmarks, select_landmarks
 from cinav.places.protocol_online import (
     BEST_MATCHING,
@@ -101,6 +101,22 @@ def test_online_protocol_on_a_simulated_walk(short_walk):
     assert "thesis 2.8, path 1" in md and md.count("\n|") >= 5
     same = run_online_protocol(short_walk, OnlineProtocolConfig())
     assert same.raw_rates == res.raw_rates
+
+
+def test_online_protocol_with_another_recognition_feature_keeps_the_map(short_walk):
+    """HOG recognition on the DCT's landmarks: same map, its own recognitions, sane rates."""
+    dct = run_online_protocol(short_walk)
+    hog = run_online_protocol(short_walk, OnlineProtocolConfig(recognition_feature="hog"))
+    assert np.array_equal(hog.landmark_frames, dct.landmark_frames)
+    for gt_h, gt_d in zip(hog.ground_truth, dct.ground_truth, strict=True):
+        assert np.array_equal(gt_h, gt_d)  # truth depends on the map, not the feature
+    assert any(
+        not np.array_equal(a, b) for a, b in zip(hog.recognitions, dct.recognitions, strict=True)
+    )
+    for gt, raw in zip(hog.ground_truth, hog.raw_rates, strict=True):
+        assert raw > np.bincount(gt).max() / len(gt)
+    with pytest.raises(CinavError):
+        OnlineProtocolConfig(recognition_feature="sift")
 
 
 # measured on this data with BEST_MATCHING (HOG + sequence filter, ds = 20, contrast window

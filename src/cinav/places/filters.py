@@ -46,10 +46,68 @@ from cinav.errors import ConfigError, InputError
 __all__ = [
     "OnlineVoteFilter",
     "enhance_contrast",
+    "error_structure",
     "sequence_filter",
     "sequence_scores",
     "vote_filter",
 ]
+
+
+def error_structure(recognitions: object, truth: object) -> dict[str, float]:
+    """How the wrong recognitions of a stream are laid out in time: what a vote can repair.
+
+    A majority of the last three recognitions corrects a wrong frame only where the two
+    frames before it named the right landmark; a run of wrong frames outvotes it. So the
+    fraction of *isolated* errors is what the vote of table 2.8 can add to table 2.7 (section
+    2.5), apart from the wrong recognitions its jump rule rejects (more than ``max_jump``
+    landmarks from the previous output), which ``off_by_one`` errors never are.
+
+    Parameters
+    ----------
+    recognitions, truth : array_like of int, shape (n,)
+        Recognised and true landmark per frame, in time order.
+
+    Returns
+    -------
+    dict
+        ``correct`` (fraction), ``wrong_frames`` (count), ``mean_wrong_run`` and
+        ``max_wrong_run`` (frames in a run of consecutive wrong recognitions), ``isolated``
+        (fraction of frames wrong with the two previous frames recognised as this frame's true
+        landmark), ``off_by_one`` (fraction of the wrong
+        frames recognised as a neighbouring landmark, index ±1: the boundary between two
+        landmarks' regions), ``switch_rate`` (fraction of frames whose recognition differs from
+        the previous one's) and ``true_switch_rate`` (the same of ``truth``).
+
+    Examples
+    --------
+    >>> e = error_structure([0, 0, 1, 0, 2, 2, 2], [0, 0, 0, 0, 1, 1, 1])
+    >>> e["wrong_frames"], e["isolated"], e["mean_wrong_run"]
+    (4, 0.14285714285714285, 2.0)
+    """
+    r, g = np.asarray(recognitions), np.asarray(truth)
+    if r.ndim != 1 or r.shape != g.shape:
+        raise InputError(
+            f"error_structure: expected two 1-D sequences of one length, got {r.shape} "
+            f"and {g.shape}"
+        )
+    if r.size == 0:
+        raise InputError("error_structure: no recognitions")
+    wrong = r != g
+    edges = np.diff(np.r_[0, wrong.astype(np.int8), 0])
+    runs = np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)
+    isolated = np.zeros(r.size, dtype=bool)
+    isolated[2:] = wrong[2:] & (r[1:-1] == g[2:]) & (r[:-2] == g[2:])
+    n_wrong = int(wrong.sum())
+    return {
+        "correct": float(np.mean(~wrong)),
+        "wrong_frames": n_wrong,
+        "mean_wrong_run": float(runs.mean()) if runs.size else 0.0,
+        "max_wrong_run": int(runs.max()) if runs.size else 0,
+        "isolated": float(np.mean(isolated)),
+        "off_by_one": float(np.mean(np.abs(r[wrong] - g[wrong]) == 1)) if n_wrong else 0.0,
+        "switch_rate": float(np.mean(r[1:] != r[:-1])) if r.size > 1 else 0.0,
+        "true_switch_rate": float(np.mean(g[1:] != g[:-1])) if g.size > 1 else 0.0,
+    }
 
 
 def vote_filter(recognitions: object, *, window: int = 3, max_jump: int | None = 2) -> np.ndarray:

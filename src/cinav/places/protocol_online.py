@@ -31,7 +31,7 @@ from cinav.places._common import POSITION_SOURCES, check_choice, check_size, ren
 from cinav.places.baselines import nearest_landmark, prepare_frames
 from cinav.places.features import FEATURES, get_feature
 from cinav.places.filters import sequence_filter, vote_filter
-from cinav.places.online import OnlineLandmarks
+from cinav.places.online import OnlineLandmarks, assign_landmarks
 
 __all__ = [
     "BEST_MATCHING",
@@ -83,6 +83,16 @@ class OnlineProtocolConfig(Config):
         The on-line EIHA's noise scale of a feature vector.
     feature : str
         A :data:`cinav.places.features.FEATURES` name ("dct": the thesis's 10×10 DCT).
+    recognition_feature : str or None
+        None: frames are recognised in ``feature``'s space, as in 2.5. Else the landmarks are
+        still the frames the on-line EIHA picks on ``feature`` (the same map), and every
+        frame is recognised as the nearest of those landmark frames in this feature's space
+        (Euclidean). The thesis's future work (2.6: illumination-robust features) asks for
+        HOG and patch normalisation beside DCT; the on-line EIHA itself is not
+        a selector for them (its noise gain α, made for DCT, keeps one landmark or every
+        frame of a travel: on simulated walk 4, HOG α = 0.25–1 → 1 landmark, patch
+        normalisation α = 0.25–1 → 789), so the map is the DCT's and only the recognition
+        feature changes.
     size : tuple of int
         Frames are area-averaged to this ``(width, height)`` before the features (a quarter
         of 628×242).
@@ -98,6 +108,7 @@ class OnlineProtocolConfig(Config):
     alpha: float = 0.5
     noise: str = "rms"
     feature: str = "dct"
+    recognition_feature: str | None = None
     size: tuple[int, int] = (157, 61)
     window: int = 3
     max_jump: int | None = 2
@@ -108,6 +119,8 @@ class OnlineProtocolConfig(Config):
         check_positive(f"{name}.alpha", self.alpha, allow_zero=False)
         check_choice(f"{name}.noise", self.noise, ("rms", "max"))
         check_choice(f"{name}.feature", self.feature, tuple(FEATURES))
+        if self.recognition_feature is not None:
+            check_choice(f"{name}.recognition_feature", self.recognition_feature, tuple(FEATURES))
         object.__setattr__(self, "size", check_size(f"{name}.size", self.size))
         check_int(f"{name}.window", self.window, low=1)
         if self.max_jump is not None:
@@ -221,13 +234,24 @@ def run_online_protocol(
     if len(walk) < 1:
         raise InputError("run_online_protocol: the walk has no travels")
     model = OnlineLandmarks(cfg.alpha, noise=cfg.noise, feature=cfg.feature)
-    feats = [model.transform(prepare_frames(travel, size=cfg.size)) for travel in walk]
-    model.fit_features(feats[0])
+    model.fit_features(model.transform(prepare_frames(walk[0], size=cfg.size)))
+    if cfg.recognition_feature is None:
+        transform = model.transform
+    else:
+        fx = get_feature(cfg.recognition_feature)
+
+        def transform(frames: np.ndarray) -> np.ndarray:
+            return np.asarray(fx(frames), dtype=np.float64)
+
+    feats = [transform(prepare_frames(travel, size=cfg.size)) for travel in walk]
+    landmarks = (
+        model.landmarks_ if cfg.recognition_feature is None else feats[0][model.landmark_indices_]
+    )
     map_pos = walk.positions(0, source=cfg.position_source)
     lm_pos = map_pos[model.landmark_indices_]
     recognitions, filtered, truth, raw_rates, filt_rates = [], [], [], [], []
     for t, F in enumerate(feats):
-        rec = model.predict_features(F)
+        rec = assign_landmarks(F, landmarks)
         filt = vote_filter(rec, window=cfg.window, max_jump=cfg.max_jump)
         gt = nearest_landmark(walk.positions(t, source=cfg.position_source), lm_pos)
         recognitions.append(rec)
