@@ -26,6 +26,13 @@ def test_places_chapter_quick(places_quick):
     assert all(t <= s for s, t in zip(strict_none, tolerant_none, strict=True))
     assert all(0.0 <= r <= 1.0 for r in walk["online"]["raw_rates"])
     assert "Table 2.1" in res.summary_md and "2.5 unsupervised landmarks" in res.summary_md
+    by_feature = walk["online"]["by_feature"]
+    n_travels = len(walk["online"]["raw_rates"])
+    for feat in ("hog", "patchnorm"):
+        assert len(by_feature[feat]["raw_rates"]) == n_travels
+        assert all(0.0 <= r <= 1.0 for r in by_feature[feat]["filtered_rates"])
+    assert len(by_feature["dct_error_structure"]) == n_travels
+    assert "Illumination-robust recognition on the same landmarks" in res.summary_md
     # figures 2.11–2.13: one landmark per position, EIHA's views as many as table 2.1's run 1
     lm = walk["landmarks"]
     assert len(lm["landmark_frames"]) == len(lm["landmark_positions_m"]) >= 2

@@ -235,13 +235,12 @@ def run_online_protocol(
         raise InputError("run_online_protocol: the walk has no travels")
     model = OnlineLandmarks(cfg.alpha, noise=cfg.noise, feature=cfg.feature)
     model.fit_features(model.transform(prepare_frames(walk[0], size=cfg.size)))
-    if cfg.recognition_feature is None:
-        transform = model.transform
-    else:
-        fx = get_feature(cfg.recognition_feature)
+    fx = (
+        model.transform if cfg.recognition_feature is None else get_feature(cfg.recognition_feature)
+    )
 
-        def transform(frames: np.ndarray) -> np.ndarray:
-            return np.asarray(fx(frames), dtype=np.float64)
+    def transform(frames: np.ndarray) -> np.ndarray:
+        return np.asarray(fx(frames), dtype=np.float64)
 
     feats = [transform(prepare_frames(travel, size=cfg.size)) for travel in walk]
     landmarks = (

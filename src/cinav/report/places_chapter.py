@@ -17,6 +17,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from cinav.datasets.shared import data_path
 from cinav.report.chapter import ChapterResult
 from cinav.report.markdown import table
@@ -198,9 +200,49 @@ def _walk_sections(walk_no: int, folder: Path, quick: bool, seed: int) -> dict[s
     t0 = time.perf_counter()
     online = run_online_protocol(walk, path=walk_no)
     out["online"] = online.as_dict() | {"seconds": time.perf_counter() - t0}
-    out["online_markdown"] = _demote(online.to_markdown())
+    out["online"]["by_feature"] = _online_by_feature(walk, walk_no, online)
+    out["online_markdown"] = (
+        _demote(online.to_markdown()) + "\n\n" + _by_feature_markdown(out["online"]["by_feature"])
+    )
     out["figures"] = landmark_figures | _staircases(walk_no, tolerant, online)
     return out
+
+
+#: Recognition features run beside the DCT on its landmarks (the thesis's future work, 2.6)
+ROBUST_FEATURES = ("hog", "patchnorm")
+
+
+def _online_by_feature(walk: Any, walk_no: int, dct: Any) -> dict[str, Any]:
+    """Tables 2.7/2.8 with each of :data:`ROBUST_FEATURES` recognising on the DCT's landmarks,
+    and the layout in time of the DCT's errors (what the vote can repair)."""
+    from cinav.places.filters import error_structure
+    from cinav.places.protocol_online import OnlineProtocolConfig, run_online_protocol
+
+    out: dict[str, Any] = {}
+    for feat in ROBUST_FEATURES:
+        r = run_online_protocol(walk, OnlineProtocolConfig(recognition_feature=feat), path=walk_no)
+        out[feat] = {"raw_rates": r.raw_rates, "filtered_rates": r.filtered_rates}
+    out["dct_error_structure"] = [
+        error_structure(rec, gt) for rec, gt in zip(dct.recognitions, dct.ground_truth, strict=True)
+    ]
+    return out
+
+
+def _by_feature_markdown(by_feature: dict[str, Any]) -> str:
+    errs = by_feature["dct_error_structure"]
+    parts = [
+        f"{feat}: {np.mean(d['raw_rates']):.3f} → {np.mean(d['filtered_rates']):.3f}"
+        for feat, d in by_feature.items()
+        if feat in ROBUST_FEATURES
+    ]
+    return (
+        "Illumination-robust recognition on the same landmarks (mean over travels, raw → "
+        "voting filter): " + "; ".join(parts) + ". The DCT's wrong recognitions come in runs "
+        f"of {np.mean([e['mean_wrong_run'] for e in errs]):.0f} frames on average; "
+        f"{100 * np.mean([e['isolated'] for e in errs]):.1f} % of the frames are isolated "
+        "errors, the most a vote of three can repair "
+        "(`benchmarks/voting_filter.py`, benchmarks/NOTES.md)."
+    )
 
 
 def _online_only(walk_no: int, folder: Path, seed: int) -> dict[str, Any]:
@@ -210,8 +252,9 @@ def _online_only(walk_no: int, folder: Path, seed: int) -> dict[str, Any]:
     from cinav.simulate.optical_walk import simulate_walk
 
     simulate_walk(walk_no, folder, travels=6, seed=seed)
-    res = run_online_protocol(read_walk(folder), path=walk_no)
-    return res.as_dict()
+    walk = read_walk(folder)
+    res = run_online_protocol(walk, path=walk_no)
+    return res.as_dict() | {"by_feature": _online_by_feature(walk, walk_no, res)}
 
 
 def _gardens_point(quick: bool, data_dir: Path | None) -> dict[str, Any]:
@@ -420,16 +463,36 @@ def run_places_chapter(
                     ("2.7 raw", "raw_rates", "thesis_table_2_7"),
                     ("2.8 voting filter", "filtered_rates", "thesis_table_2_8"),
                 ):
-                    row = {"walk": f"{w:02d}", "table": kind, "landmarks": d["n_landmarks"]}
-                    row |= {f"W{i + 1}": v for i, v in enumerate(d[key])}
-                    row["thesis"] = " / ".join(f"{v:.2f}" for v in d[thesis] or [])
-                    rows.append(row)
+                    for feat in ("dct", *ROBUST_FEATURES):
+                        rates = d[key] if feat == "dct" else d["by_feature"][feat][key]
+                        row = {
+                            "walk": f"{w:02d}",
+                            "table": kind,
+                            "feature": feat,
+                            "landmarks": d["n_landmarks"],
+                        }
+                        row |= {f"W{i + 1}": v for i, v in enumerate(rates)}
+                        row["thesis"] = (
+                            " / ".join(f"{v:.2f}" for v in d[thesis] or []) if feat == "dct" else ""
+                        )
+                        rows.append(row)
             md += [
                 "### Tables 2.7 and 2.8 on the five simulated walks",
                 "",
+                "Landmarks: the on-line EIHA on travel 1's 10×10 DCT (2.5). Recognition: the "
+                "nearest landmark in the DCT's space (the thesis), and, on the same landmark "
+                "frames, in the space of HOG and of patch-normalised pixels (the "
+                "illumination-robust features its conclusions ask for; walks 4–5 have "
+                "changing natural light).",
+                "",
                 table(
                     rows,
-                    [("walk", "walk"), ("table", "table"), ("landmarks", "landmarks")]
+                    [
+                        ("walk", "walk"),
+                        ("table", "table"),
+                        ("feature", "recognition feature"),
+                        ("landmarks", "landmarks"),
+                    ]
                     + [(f"W{i}", f"W{i}") for i in range(1, 7)]
                     + [("thesis", "thesis W1–W6")],
                 ),
