@@ -37,7 +37,14 @@ def test_places_chapter_quick(places_quick):
     lm = walk["landmarks"]
     assert len(lm["landmark_frames"]) == len(lm["landmark_positions_m"]) >= 2
     assert len(lm["eiha_frames"]) == walk["convex"]["tables"]["2.1"]["rows"][0]["n_features"]
-    for name in ("2_11_landmarks", "2_12_landmark_views", "2_13_eiha_views"):
+    for name in (
+        "2_11_landmarks",
+        "2_12_landmark_views",
+        "2_13_eiha_views",
+        "2_14_online_landmarks",
+        "2_14_online_views",
+        "D_travels",
+    ):
         png = res.figures[f"figure_{name}_walk01.png"]
         assert png.startswith(b"\x89PNG")
 

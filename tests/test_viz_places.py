@@ -1,4 +1,4 @@
-"""Figures 2.11–2.13 (landmarks on the plan, landmark views, EIHA views) and their data."""
+"""Figures 2.11–2.19 (landmarks on the plan, landmark views, EIHA views), D.4–D.8 (travels)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 from cinav.errors import ConfigError, InputError
 from cinav.places.landmarks import eiha_views
 from cinav.places.protocol_convex import ConvexProtocolConfig, convex_protocol
-from cinav.viz.places import landmark_plan_figure, views_figure
+from cinav.viz.places import landmark_plan_figure, travels_figure, views_figure
 
 
 class _Seg:
@@ -34,6 +34,22 @@ def test_landmark_plan_figure_draws_numbered_landmarks_and_the_plan():
     assert sorted(c.get_gid() for c in ax.collections) == ["door", "wall"]
     lo, hi = ax.get_xlim()
     assert lo <= 0.0 and hi >= 10.0  # every path point is in view
+
+
+def test_travels_figure_one_panel_per_travel_odometry_over_truth():
+    t = np.linspace(0.0, 10.0, 30)
+    truth = [np.c_[t, 0 * t + k] for k in range(5)]
+    odo = [p + [[0.0, 0.05 * i] for i in range(30)] for p in truth]
+    fig = travels_figure(truth, odo, segments=[_Seg((0, -1), (10, -1), "wall")], title="D")
+    assert len(fig.axes) == 5
+    for ax, tr, od in zip(fig.axes, truth, odo, strict=True):
+        (a,) = [line for line in ax.lines if line.get_gid() == "true"]
+        (b,) = [line for line in ax.lines if line.get_gid() == "odometry"]
+        np.testing.assert_allclose(np.c_[a.get_xdata(), a.get_ydata()], tr)
+        np.testing.assert_allclose(np.c_[b.get_xdata(), b.get_ydata()], od)
+        assert [c.get_gid() for c in ax.collections] == ["wall"]
+    with pytest.raises(InputError, match="2 true and 1 odometry"):
+        travels_figure(truth[:2], odo[:1])
 
 
 def test_views_figure_grid_and_label_check():

@@ -204,7 +204,11 @@ def _walk_sections(walk_no: int, folder: Path, quick: bool, seed: int) -> dict[s
     out["online_markdown"] = (
         _demote(online.to_markdown()) + "\n\n" + _by_feature_markdown(out["online"]["by_feature"])
     )
-    out["figures"] = landmark_figures | _staircases(walk_no, tolerant, online)
+    out["figures"] = (
+        landmark_figures
+        | _staircases(walk_no, tolerant, online)
+        | _walk_figures(walk, walk_no, online, seed)
+    )
     return out
 
 
@@ -245,8 +249,65 @@ def _by_feature_markdown(by_feature: dict[str, Any]) -> str:
     )
 
 
-def _online_only(walk_no: int, folder: Path, seed: int) -> dict[str, Any]:
-    """Tables 2.7/2.8 for a walk (the thesis has one row per path, 1–5)."""
+def _walk_figures(walk: Any, walk_no: int, online: Any, seed: int) -> dict[str, bytes]:
+    """Figures 2.14–2.19 (one pair per walk: travel 1 on the plan with the unsupervised
+    landmarks of 2.5, and those landmarks' views) and D.4–D.8 (each travel's odometry over
+    its true path)."""
+    from cinav.simulate.building import building_for_walk
+    from cinav.viz import png_bytes
+    from cinav.viz.places import landmark_plan_figure, travels_figure, views_figure
+
+    segments = building_for_walk(walk_no, seed).segments
+    tag = f"walk{walk_no:02d}"
+    travel = walk.travels[0]
+    frames = np.asarray(online.landmark_frames, dtype=np.intp)
+    has_true = all(t.true_poses is not None for t in walk.travels)
+    truth = [
+        walk.positions(i, "true" if has_true else "odometry") / 1000.0 for i in range(len(walk))
+    ]
+    odo = [walk.positions(i, "odometry") / 1000.0 for i in range(len(walk))]
+    return {
+        f"figure_2_14_online_landmarks_{tag}.png": png_bytes(
+            landmark_plan_figure(
+                truth[:1],
+                np.asarray(online.landmark_positions, dtype=np.float64) / 1000.0,
+                segments=segments,
+                title=f"walk {walk_no:02d}: travel 1, {len(frames)} unsupervised landmarks\n"
+                "(on-line EIHA on DCT, 2.5; figures 2.14–2.19)",
+            )
+        ),
+        f"figure_2_14_online_views_{tag}.png": png_bytes(
+            views_figure(
+                [travel[int(i)] for i in frames],
+                [f"{k + 1}: image {travel.numbers[int(i)]}" for k, i in enumerate(frames)],
+                title=f"walk {walk_no:02d}: the unsupervised landmark views (figures 2.14–2.19)",
+            )
+        ),
+        f"figure_D_travels_{tag}.png": png_bytes(
+            travels_figure(
+                truth,
+                odo,
+                segments=segments,
+                title=f"walk {walk_no:02d}: odometry (dashed) over the true path, each travel "
+                "(figures D.4–D.8)",
+            )
+        ),
+    }
+
+
+def _walk_figures_markdown(walk_no: int) -> str:
+    tag = f"walk{walk_no:02d}"
+    return (
+        f"Figures 2.14–2.19: ![travel 1 and its unsupervised landmarks]"
+        f"(figure_2_14_online_landmarks_{tag}.png) ![the landmark views]"
+        f"(figure_2_14_online_views_{tag}.png) — figures D.4–D.8: ![the travels, odometry over "
+        f"the true path](figure_D_travels_{tag}.png)"
+    )
+
+
+def _online_only(walk_no: int, folder: Path, seed: int) -> tuple[dict[str, Any], dict[str, bytes]]:
+    """Tables 2.7/2.8 for a walk (the thesis has one row per path, 1–5), and its figures
+    2.14–2.19 and D.4–D.8."""
     from cinav.datasets.optical_walk import read_walk
     from cinav.places.protocol_online import run_online_protocol
     from cinav.simulate.optical_walk import simulate_walk
@@ -254,7 +315,8 @@ def _online_only(walk_no: int, folder: Path, seed: int) -> dict[str, Any]:
     simulate_walk(walk_no, folder, travels=6, seed=seed)
     walk = read_walk(folder)
     res = run_online_protocol(walk, path=walk_no)
-    return res.as_dict() | {"by_feature": _online_by_feature(walk, walk_no, res)}
+    out = res.as_dict() | {"by_feature": _online_by_feature(walk, walk_no, res)}
+    return out, _walk_figures(walk, walk_no, res, seed)
 
 
 def _gardens_point(quick: bool, data_dir: Path | None) -> dict[str, Any]:
@@ -449,15 +511,23 @@ def run_places_chapter(
                 f"Staircases: ![dual LHAM](staircase_lham_walk{w:02d}.png) "
                 f"![landmarks](staircase_landmarks_walk{w:02d}.png)",
                 "",
+                _walk_figures_markdown(w),
+                "",
             ]
         if not quick:
             rows = []
             for w in (1, 2, 3, 4, 5):
-                d = (
-                    results[f"walk_{w:02d}"]["online"]
-                    if f"walk_{w:02d}" in results
-                    else _online_only(w, Path(tmp) / f"online{w:02d}", seed)
-                )
+                if f"walk_{w:02d}" in results:
+                    d = results[f"walk_{w:02d}"]["online"]
+                else:
+                    d, walk_figures = _online_only(w, Path(tmp) / f"online{w:02d}", seed)
+                    figures |= walk_figures
+                    md += [
+                        f"### Simulated walk {w:02d}: figures",
+                        "",
+                        _walk_figures_markdown(w),
+                        "",
+                    ]
                 results.setdefault("tables_2_7_2_8", {})[f"walk_{w:02d}"] = d
                 for kind, key, thesis in (
                     ("2.7 raw", "raw_rates", "thesis_table_2_7"),

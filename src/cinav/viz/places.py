@@ -18,6 +18,7 @@ __all__ = [
     "landmark_plan_figure",
     "recognition_area_figure",
     "robot_staircase_figure",
+    "travels_figure",
     "views_figure",
 ]
 
@@ -52,20 +53,13 @@ def landmark_plan_figure(paths, landmarks, *, segments=(), title: str = ""):
     matplotlib.figure.Figure
         One axes; the landmarks are the line with gid ``"landmarks"``.
     """
-    from matplotlib.collections import LineCollection
     from matplotlib.figure import Figure
 
     L = np.asarray(landmarks, dtype=np.float64).reshape(-1, 2)
     P = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in paths]
     fig = Figure(figsize=(6.5, 6.0))
     ax = fig.add_subplot()
-    by_kind: dict[str, list] = {}
-    for s in segments:
-        by_kind.setdefault(getattr(s, "kind", "wall"), []).append((s.a, s.b))
-    for kind, lines in by_kind.items():
-        if kind in _PLAN_STYLE:
-            colour, lw = _PLAN_STYLE[kind]
-            ax.add_collection(LineCollection(lines, colors=colour, linewidths=lw, gid=kind))
+    _draw_plan(ax, segments)
     for k, p in enumerate(P):
         ax.plot(p[:, 0], p[:, 1], lw=1.2 if k == 0 else 0.6, alpha=1.0 if k == 0 else 0.6,
                 label="travel 1 (training)" if k == 0 else ("other travels" if k == 1 else None),
@@ -84,6 +78,68 @@ def landmark_plan_figure(paths, landmarks, *, segments=(), title: str = ""):
     ax.set_ylabel("y (m)")
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    return fig
+
+
+def _draw_plan(ax, segments) -> None:
+    """The floor plan's segments on ``ax``, one line collection per kind (gid: the kind)."""
+    from matplotlib.collections import LineCollection
+
+    by_kind: dict[str, list] = {}
+    for s in segments:
+        by_kind.setdefault(getattr(s, "kind", "wall"), []).append((s.a, s.b))
+    for kind, lines in by_kind.items():
+        if kind in _PLAN_STYLE:
+            colour, lw = _PLAN_STYLE[kind]
+            ax.add_collection(LineCollection(lines, colors=colour, linewidths=lw, gid=kind))
+
+
+def travels_figure(true_paths, odometry_paths, *, segments=(), title: str = ""):
+    """Figures D.4–D.8: each travel of a walk, its odometry over its true path, on the plan.
+
+    Parameters
+    ----------
+    true_paths, odometry_paths : sequences of array_like, each (n_t, 2)
+        Per travel, metres, in the plan's frame; one panel per travel.
+    segments : iterable
+        The floor plan (as :func:`landmark_plan_figure`).
+    title : str
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes per travel; the true path is the line with gid ``"true"``, odometry
+        ``"odometry"``.
+    """
+    from matplotlib.figure import Figure
+
+    T = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in true_paths]
+    odo = [np.asarray(p, dtype=np.float64).reshape(-1, 2) for p in odometry_paths]
+    if len(T) != len(odo) or not T:
+        raise InputError(
+            f"travels_figure: {len(T)} true and {len(odo)} odometry paths (expected one each)"
+        )
+    ncols = min(3, len(T))
+    nrows = -(-len(T) // ncols)
+    fig = Figure(figsize=(3.4 * ncols, 3.2 * nrows + 0.4))
+    pts = np.vstack([*T, *odo])
+    lo, hi = pts.min(axis=0) - 1.5, pts.max(axis=0) + 1.5
+    for k, (t, o) in enumerate(zip(T, odo, strict=True)):
+        ax = fig.add_subplot(nrows, ncols, k + 1)
+        _draw_plan(ax, segments)
+        ax.plot(t[:, 0], t[:, 1], lw=1.2, color="tab:blue", gid="true", label="true path")
+        ax.plot(o[:, 0], o[:, 1], lw=0.9, ls="--", color="tab:red", gid="odometry",
+                label="odometry")  # fmt: skip
+        ax.plot(t[:1, 0], t[:1, 1], "k^", ms=5)
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_aspect("equal")
+        ax.set_title(f"travel {k + 1}", fontsize=8)
+        ax.tick_params(labelsize=6)
+        if k == 0:
+            ax.legend(fontsize=6, loc="best")
+    fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     return fig
 
