@@ -45,25 +45,30 @@ def _step_error(ego: Egomotion) -> tuple[float, float, float]:
 
 
 @pytest.mark.parametrize("warm", [False, True])
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_es_recovers_a_20_degree_turn_and_100_mm_step(pair, warm, seed):
-    """The thesis gives no per-step tolerance (table 3.1 has path errors only). Ours: the
-    heading within 1° (four such frames make a corner, and the issue asks for ≤ 10° after
-    one) and the forward step within the codebook's resolution (the median distance between
-    neighbouring codevectors: two independent quantisations of one wall differ by up to that
-    much). The lateral step, along the far wall, is the aperture problem the thesis names
-    (3.3): with 100 codevectors it errs by 30–110 mm here, so it is only checked for a gross
-    failure (less than 1.5 steps)."""
+def test_es_recovers_a_20_degree_turn_and_100_mm_step(pair, warm):
+    """The thesis gives no per-step tolerance (table 3.1 has path errors only). Ours, over
+    six seeds: the heading within 1.5° on every seed and 0.7° on average (four such frames
+    make a corner, and the issue asks for ≤ 10° after one; the ES's fixed 0.5° mutation
+    leaves its parents about 0.5° apart after 100 generations, so one run's best lands up
+    to ~1° off: measured 0.02–1.16° with the initial population mutated by the mutation σ,
+    0.16–1.03° with σ_0 = half the capture step), and the forward step within the codebook's
+    resolution (the median distance between neighbouring codevectors: two independent
+    quantisations of one wall differ by up to that much). The lateral step, along the far
+    wall, is the aperture problem the thesis names (3.3): with 100 codevectors it errs by
+    30–110 mm here, so it is only checked for a gross failure (less than 1.5 steps)."""
     a, b = pair
-    ego = Egomotion(EgomotionConfig(method="es", ng_warm_start=warm, seed=seed))
-    ego.register_frame(a)
-    ego.register_frame(b)
-    code = NeuralGas(100, n_epochs=10, random_state=seed).fit(a[:, :2]).codebook_
-    spacing = float(np.median(cKDTree(code).query(code, k=2)[0][:, 1]))
-    fwd, lat, head = _step_error(ego)
-    assert head < 1.0
-    assert fwd < spacing, (fwd, spacing)
-    assert lat < 1.5 * STEP_MM
+    heads = []
+    for seed in range(6):
+        ego = Egomotion(EgomotionConfig(method="es", ng_warm_start=warm, seed=seed))
+        ego.register_frame(a)
+        ego.register_frame(b)
+        code = NeuralGas(100, n_epochs=10, random_state=seed).fit(a[:, :2]).codebook_
+        spacing = float(np.median(cKDTree(code).query(code, k=2)[0][:, 1]))
+        fwd, lat, head = _step_error(ego)
+        heads.append(head)
+        assert fwd < spacing, (seed, fwd, spacing)
+        assert lat < 1.5 * STEP_MM, seed
+    assert max(heads) < 1.5 and np.mean(heads) < 0.7, heads
 
 
 def test_es_dense_is_cinavs_and_runs(pair):
@@ -99,3 +104,25 @@ def test_som_grid_shape_and_config_checks():
         EgomotionConfig(es_sigma_deg=0.0)
     cfg = EgomotionConfig(codebook_kind="som", method="es-dense")
     assert EgomotionConfig.from_dict(cfg.to_dict()) == cfg
+
+
+@pytest.fixture(scope="module")
+def thesis_walk():
+    return simulate_tof_travel("125", "cw", 0, max_frames=245, profile="thesis")
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_es_reads_17_degree_corner_steps_of_a_thesis_walk(thesis_walk, seed):
+    """Five 17° steps of room 125 CW's corners (thesis profile, seed 0), both frames well
+    seen. With the initial population mutated by the generations' σ (10 mm, 0.5°) the ES
+    read 11 of these 15 registrations 12–32° short (measured, seeds 0–3); with σ_0 = half
+    the capture step (60 mm, 8.5°, the default) within 1.1°."""
+    w = thesis_walk
+    for i in (78, 142, 161, 162, 243):
+        true = np.diff(w.true_poses[i : i + 2, 2])[0]
+        assert abs(true) > 16.0
+        ego = Egomotion(EgomotionConfig(method="es", seed=seed))
+        ego.register_frame(w.clouds_robot[i])
+        ego.register_frame(w.clouds_robot[i + 1])
+        M = ego.steps_mm[-1]
+        assert abs(np.degrees(np.arctan2(M[1, 0], M[0, 0])) - true) < 2.0, i

@@ -281,3 +281,39 @@ def test_numba_fitness_equals_kdtree_fitness_near_and_far(walls, dim):
         got = fitness_batch(src3, dim, hs, 3, med, *g.args)
         want = matching_fitness(src, cKDTree(tgt), hs, fitness=name)
         np.testing.assert_allclose(got, want, rtol=1e-12)
+
+
+@pytest.mark.parametrize("sigma0", [None, (60.0, 60.0, np.deg2rad(8.5))])
+def test_initial_population_is_mutated_with_initial_sigma(walls, sigma0):
+    """Step 4: H_0 is the null hypothesis mutated by N(0, σ_0); σ_0 is the mutation σ unless
+    ``initial_sigma`` is given. With μ = 30 and no generation the parents are H_0 itself."""
+    r = es_register(walls, walls, rng=3, mu=30, max_generations=0, initial_sigma=sigma0)
+    want = np.array((10.0, 10.0, np.deg2rad(0.5)) if sigma0 is None else sigma0)
+    spread = r.parents.std(axis=0)
+    assert r.parents.shape == (30, 3)
+    np.testing.assert_allclose(spread, want, rtol=0.35)
+    es = EvolutionStrategy(initial_sigma=sigma0, max_generations=0, mu=30, random_state=3)
+    np.testing.assert_array_equal(
+        np.sort(es.register(walls, walls).parents, 0), np.sort(r.parents, 0)
+    )
+
+
+def test_wide_initial_population_reaches_a_17_degree_turn(walls):
+    """A turn as large as the thesis capture's 17° with a 120 mm step, from the null
+    hypothesis and a wide initial population: the search still refines to the true step
+    (on these clean walls the narrow σ_0 gets there too; the walk's frames, where it does
+    not, are in ``test_egomotion_causes.py``)."""
+    true = np.array([-120.0, 20.0, np.deg2rad(-17.0)])
+    target = apply_transform(walls, true)
+    for seed in range(3):
+        r = es_register(walls, target, rng=seed, max_generations=100,
+                        initial_sigma=(60.0, 60.0, np.deg2rad(8.5)))  # fmt: skip
+        assert abs(np.rad2deg(r.transform[2] - true[2])) < 0.5
+        assert np.abs(r.transform[:2] - true[:2]).max() < 10.0
+
+
+def test_bad_initial_sigma_raises(walls):
+    with pytest.raises(ConfigError, match="sigma"):
+        es_register(walls, walls, initial_sigma=(1.0, 1.0))
+    with pytest.raises(ConfigError, match="sigma"):
+        es_register(walls, walls, initial_sigma=(1.0, -1.0, 0.1))

@@ -86,6 +86,18 @@ class EgomotionConfig(Config):
         The ES's fixed mutation σ of Δx and Δy (the thesis prints no value).
     es_sigma_deg : float
         … and of Δθ.
+    es_initial_sigma_mm : float
+        σ of the random mutation that builds the ES's initial population from the null
+        hypothesis (section 3.2.3: "An initial population H_0 of 30 individuals is randomly
+        built by random mutation from one initial hypothesis assumed to be the null
+        hypothesis"), for Δx and Δy (Δz too for 6-DoF). The thesis gives no width. Default:
+        half the largest motion between two frames of the thesis's walks (0.12 m of travel,
+        :class:`cinav.simulate.tof_walk.CaptureModel`), so that the motion lies within 2σ
+        of the null hypothesis; with the mutation's 10 mm the initial population spanned
+        ±30 mm and the search stopped short of most 17° turns (``benchmarks/NOTES.md``, "ES
+        at the corners"). The hand-held defaults keep the mutation σ.
+    es_initial_sigma_deg : float
+        … and of the angles: half the capture model's 17° turn, 8.5°.
     dof : str
         ``"planar"`` (Δx, Δy, Δθ), ``"6dof"``, or ``"auto"`` (planar for robot-frame data).
     prior : str
@@ -152,6 +164,8 @@ class EgomotionConfig(Config):
     es_max_generations: int = 100
     es_sigma_mm: float = 10.0
     es_sigma_deg: float = 0.5
+    es_initial_sigma_mm: float = 60.0
+    es_initial_sigma_deg: float = 8.5
     dof: str = "auto"
     prior: str = "auto"
     min_points: int = 50
@@ -225,6 +239,8 @@ class EgomotionConfig(Config):
             "icp_tolerance_mm",
             "es_sigma_mm",
             "es_sigma_deg",
+            "es_initial_sigma_mm",
+            "es_initial_sigma_deg",
         ):
             check_positive(name, getattr(self, name), allow_zero=False)
         if self.min_distance_mm > self.max_distance_mm:
@@ -251,6 +267,8 @@ HANDHELD_DEFAULTS: dict[str, float | int] = {
     "min_distance_mm": 20.0,
     "icp_iterations": 10,
     "icp_tolerance_mm": 0.3,
+    "es_initial_sigma_mm": 10.0,
+    "es_initial_sigma_deg": 0.5,
 }
 """Refinement settings for hand-held depth cameras (Kinect-like noise, free 6-DoF motion):
 chosen on the 7-Scenes SR-3000-grid benchmark (``benchmarks/egomotion.py``); the dataclass

@@ -27,8 +27,11 @@ of either kind.
 
 Decisions where the text leaves a choice
 ----------------------------------------
-* **Initial population** (step 4): ``n_initial = 30`` individuals, each ``h_0 + N(0, σ)``
-  with ``h_0 = (0, 0, 0)`` (or ``initial``); ``h_0`` itself is not kept.
+* **Initial population** (step 4): ``n_initial = 30`` individuals, each ``h_0 + N(0, σ_0)``
+  with ``h_0 = (0, 0, 0)`` (or ``initial``); ``h_0`` itself is not kept. ``σ_0`` is
+  ``initial_sigma``, the mutation σ unless given; the egomotion pipeline widens it to half
+  the largest inter-frame motion of the thesis's walks
+  (:class:`cinav.egomotion.config.EgomotionConfig`).
 * **Couples** (ρ = 2): λ/2 couples, each two *distinct* parents drawn uniformly without
   replacement from the μ parents, independently per couple.
 * **Crossover** (figure 3.7): deterministic, ``o1 = (Δx_p1, Δy_p2, Δθ_p1)`` and
@@ -350,6 +353,7 @@ def es_register(
     theta_tol: float = 1e-3,
     max_generations: int = 300,
     initial: object = None,
+    initial_sigma: object = None,
     dof: int = 3,
     backend: str = "auto",
 ) -> ESResult:
@@ -379,6 +383,10 @@ def es_register(
         Hard limit on generations.
     initial : sequence of dof floats, optional
         The hypothesis the initial population is mutated from (default: the null motion).
+    initial_sigma : sequence of dof floats, optional
+        σ of that initial mutation (default: ``sigma``). The thesis gives no width; a wider
+        one lets the search start where larger inter-frame motions are (see
+        :class:`cinav.egomotion.config.EgomotionConfig` ``es_initial_sigma_mm``).
     dof : {3, 6}
         3: planar ``(Δx, Δy, Δθ)``, the thesis's search. 6: ``(Δx, Δy, Δz, roll, pitch,
         yaw)`` for a hand-held camera, points in the camera's frame (see
@@ -433,6 +441,7 @@ def es_register(
                 f"target_cloud: expected {src.shape[1]} columns like source, got {cloud.shape}"
             )
     sig = _check_sigma(sigma, dof)
+    sig0 = sig if initial_sigma is None else _check_sigma(initial_sigma, dof)
     n_initial = check_int("n_initial", n_initial, low=1)
     mu = check_int("mu", mu, low=2)
     n_offspring = check_int("n_offspring", n_offspring, low=2)
@@ -453,7 +462,7 @@ def es_register(
 
     src = np.ascontiguousarray(src, dtype=np.float64)
     cloud = np.ascontiguousarray(cloud, dtype=np.float64)
-    pop = h0 + gen.normal(size=(n_initial, dof)) * sig
+    pop = h0 + gen.normal(size=(n_initial, dof)) * sig0
     if backend == "numba":
         from cinav.egomotion import _es_kernels as K
 
@@ -524,6 +533,7 @@ class EvolutionStrategy:
         delta: float = 1.0,
         theta_tol: float = 1e-3,
         max_generations: int = 300,
+        initial_sigma: object = None,
         dof: int = 3,
         backend: str = "auto",
         random_state: object = None,
@@ -534,6 +544,11 @@ class EvolutionStrategy:
         _check_backend(backend)
         self.fitness = fitness
         self.sigma = tuple(float(v) for v in _check_sigma(sigma, self.dof))
+        self.initial_sigma = (
+            None
+            if initial_sigma is None
+            else tuple(float(v) for v in _check_sigma(initial_sigma, self.dof))
+        )
         self.n_initial = n_initial
         self.mu = mu
         self.n_offspring = n_offspring
@@ -567,6 +582,7 @@ class EvolutionStrategy:
             theta_tol=self.theta_tol,
             max_generations=self.max_generations,
             initial=initial,
+            initial_sigma=self.initial_sigma,
             dof=self.dof,
             backend=self.backend,
         )

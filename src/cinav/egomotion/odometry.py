@@ -131,6 +131,7 @@ def register_step(
     es_backend: str = "auto",
     es_max_generations: int = 300,
     es_sigma: tuple[float, float] | None = None,
+    es_initial_sigma: tuple[float, float] | None = None,
     target_cloud: np.ndarray | None = None,
 ) -> np.ndarray:
     """The 4×4 transform (point units) taking ``source`` points onto ``target`` points.
@@ -138,7 +139,9 @@ def register_step(
     ``method`` is one of :data:`~cinav.egomotion.config.THESIS_METHODS`; ``initial`` (4×4)
     seeds the ES population (the null motion when None) and the ICPs' first guess.
     ``es_sigma`` is the ES's mutation σ (translation in point units, rotation in degrees;
-    default :data:`~cinav.egomotion.evolution_strategy.DEFAULT_SIGMA`) and ``target_cloud``
+    default :data:`~cinav.egomotion.evolution_strategy.DEFAULT_SIGMA`),
+    ``es_initial_sigma`` the σ (same units) of the mutation that builds its initial
+    population from ``initial`` (default: ``es_sigma``) and ``target_cloud``
     a denser cloud the ES's fitness is scored against instead of ``target`` (cinav's
     ``es-dense``).
 
@@ -152,6 +155,11 @@ def register_step(
         from cinav.egomotion.evolution_strategy import es_register
 
         st, sr = (None, None) if es_sigma is None else (es_sigma[0], np.radians(es_sigma[1]))
+        it, ir = (
+            (st, sr)
+            if es_initial_sigma is None
+            else (es_initial_sigma[0], np.radians(es_initial_sigma[1]))
+        )
         es = functools.partial(
             es_register,
             rng=rng,
@@ -162,8 +170,10 @@ def register_step(
         if planar:
             h0 = (init[0, 3], init[1, 3], float(np.arctan2(init[1, 0], init[0, 0])))
             sig3 = None if st is None else (st, st, sr)
+            isig3 = None if it is None else (it, it, ir)
             tc = None if target_cloud is None else target_cloud[:, : source.shape[1]]
-            found = es(source, target, initial=h0, sigma=sig3, target_cloud=tc)
+            found = es(source, target, initial=h0, sigma=sig3, initial_sigma=isig3,
+                       target_cloud=tc)  # fmt: skip
             return planar_to_matrix4(found.transform[:3])
         from scipy.spatial.transform import Rotation
 
@@ -171,7 +181,9 @@ def register_step(
 
         h6 = np.concatenate([init[:3, 3], Rotation.from_matrix(init[:3, :3]).as_euler("xyz")])
         sig6 = None if st is None else (st, st, st, sr, sr, sr)
-        found = es(source, target, initial=h6, dof=6, sigma=sig6, target_cloud=target_cloud)
+        isig6 = None if it is None else (it, it, it, ir, ir, ir)
+        found = es(source, target, initial=h6, dof=6, sigma=sig6, initial_sigma=isig6,
+                   target_cloud=target_cloud)  # fmt: skip
         return transform_matrix(found.transform)
     from cinav.egomotion import genetic, icp
 
@@ -607,6 +619,7 @@ class Egomotion:
                 es_backend=cfg.es_backend,
                 es_max_generations=cfg.es_max_generations,
                 es_sigma=(cfg.es_sigma_mm, cfg.es_sigma_deg),
+                es_initial_sigma=(cfg.es_initial_sigma_mm, cfg.es_initial_sigma_deg),
                 target_cloud=self._dense_target(cloud) if cfg.method == "es-dense" else None,
             )
             return np.linalg.inv(T), not ok

@@ -1,0 +1,155 @@
+"""Does the thesis's ES turn at the corners? Its initial population, its objective (issue 14).
+
+On the ``thesis`` profile (a frame after 0.12 m of travel or 17° of turn) the thesis's ES read
+most corners short: 30–60° of a 90° corner lost ("Table 3.1 on six walks" in NOTES.md). Each
+walk here is run three times with the thesis's ES (median fitness, NG-100 codebooks, the
+null-motion hypothesis), changing one thing:
+
+* ``σ0 = mutation σ`` — the initial population mutated from the null hypothesis with the
+  generations' σ (10 mm, 0.5°): the setting before this benchmark;
+* ``σ0 = half the capture step`` — with (60 mm, 8.5°), half the largest motion between two
+  frames of these walks, cinav's default now (``EgomotionConfig.es_initial_sigma_mm``);
+* ``start at the true step`` — the initial population around the true step with the mutation
+  σ: what is left is the objective's fault, not the search's.
+
+Per row: the turn over each corner against the true one (``turn_error``), the per-step heading
+error on the turn steps (true |Δθ| > 5°) split into steps between two well-seen frames and
+steps into or out of a *blind* frame (fewer than 2000 filtered points: the far wall of the
+11 m room beyond the camera's 7.5 m range), and table 3.1's mean and final errors beside
+odometry's. Walks and codebooks are simulated once per walk and shared by the rows.
+
+Run ``python benchmarks/es_corners.py [--quick] [--json PATH] [--seeds 0,1,2] [--workers N]``;
+``--quick``: room 125 clockwise, seed 0, its first 120 frames (two corners).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from _common import make_parser, print_table, write_json
+from cinav.egomotion.evaluate import evaluate_planar_walk
+from cinav.egomotion.overlap import corner_heading_errors
+from cinav.egomotion.walks import CORNER_TOLERANCE_DEG
+from cinav.simulate.tof_walk import simulate_tof_travel
+
+WALKS = (("125", "cw"), ("125", "ccw"), ("125", "zz"), ("126", "cw"), ("126", "ccw"), ("126", "zz"))
+BLIND_POINTS = 2000
+TURN_DEG = 5.0
+VARIANTS: dict[str, tuple[dict, bool]] = {
+    "σ0 = mutation σ (before)": ({"es_initial_sigma_mm": 10.0, "es_initial_sigma_deg": 0.5}, False),
+    "σ0 = half the capture step (default)": ({}, False),
+    "start at the true step": (
+        {"prior": "odometry", "es_initial_sigma_mm": 10.0, "es_initial_sigma_deg": 0.5},
+        True,
+    ),
+}
+
+
+def _walk(args: tuple[str, str, int, int | None]) -> dict:
+    room, path, seed, frames = args
+    w = simulate_tof_travel(room, path, seed, max_frames=frames, profile="thesis")
+    true = np.asarray(w.true_poses)
+    npts = np.array([len(c) for c in w.clouds_robot])
+    blind = np.minimum(npts[:-1], npts[1:]) < BLIND_POINTS  # per step
+    dr = np.diff(true[:, 2])
+    turn = np.abs(dr) > TURN_DEG
+    out: dict = {"walk": f"{room}{path}", "seed": seed, "frames": len(w), "rows": {}}
+    t0 = time.perf_counter()
+    for label, (fields, oracle) in VARIANTS.items():
+        t1 = time.perf_counter()
+        odo = true if oracle else w.odometry
+        res = evaluate_planar_walk(w.clouds_robot, true, odo, ("es",), seed=seed, overrides=fields)
+        if not oracle:
+            out["odometry"] = {
+                "mean_mm": res["odometry"]["mean_error_m"] * 1000.0,
+                "final_mm": res["odometry"]["final_error_m"] * 1000.0,
+            }
+        poses = np.asarray(res["es"]["poses"])
+        de = np.diff(poses[:, 2])
+        err = np.abs((de - dr + 180.0) % 360.0 - 180.0)
+        corners = corner_heading_errors(poses, true)
+        out["rows"][label] = {
+            "turn_errors_deg": [round(c["turn_error"], 1) for c in corners],
+            "seen_turn_step_err_deg": err[turn & ~blind].tolist(),
+            "blind_turn_step_err_deg": err[turn & blind].tolist(),
+            "straight_step_err_deg": err[~turn].tolist(),
+            "mean_mm": res["es"]["mean_error_m"] * 1000.0,
+            "final_mm": res["es"]["final_error_m"] * 1000.0,
+            "seconds": time.perf_counter() - t1,
+        }
+    print(f"  {out['walk']} seed {seed}: {time.perf_counter() - t0:.0f} s", file=sys.stderr,
+          flush=True)  # fmt: skip
+    return out
+
+
+def _summary(walks: list[dict]) -> list[list]:
+    table = []
+    for label in VARIANTS:
+        rows = [w["rows"][label] for w in walks]
+        te = np.abs(np.concatenate([r["turn_errors_deg"] for r in rows]))
+        seen = np.concatenate([r["seen_turn_step_err_deg"] for r in rows])
+        blind = np.concatenate([r["blind_turn_step_err_deg"] for r in rows])
+        straight = np.concatenate([r["straight_step_err_deg"] for r in rows])
+        ok = sum(all(abs(e) <= CORNER_TOLERANCE_DEG for e in r["turn_errors_deg"]) for r in rows)
+        mean_ok = sum(
+            r["mean_mm"] <= 1.5 * w["odometry"]["mean_mm"] for r, w in zip(rows, walks, strict=True)
+        )
+        final_ok = sum(
+            r["final_mm"] <= w["odometry"]["final_mm"] for r, w in zip(rows, walks, strict=True)
+        )
+        table.append([
+            label, f"{np.median(te):.1f}", f"{te.mean():.1f}",
+            f"{(te <= CORNER_TOLERANCE_DEG).mean():.0%}", f"{ok}/{len(rows)}",
+            f"{np.median(seen):.2f} ({len(seen)})", f"{np.median(blind):.1f} ({len(blind)})",
+            f"{np.median(straight):.2f}", f"{np.mean([r['mean_mm'] for r in rows]):.0f}",
+            f"{mean_ok}/{len(rows)}", f"{final_ok}/{len(rows)}",
+        ])  # fmt: skip
+    return table
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = make_parser(__doc__.splitlines()[0])
+    parser.add_argument("--seeds", default="0,1,2", help="comma-separated walk seeds")
+    parser.add_argument("--workers", type=int, default=2, help="processes")
+    args = parser.parse_args(argv)
+    t0 = time.perf_counter()
+    if args.quick:
+        jobs = [("125", "cw", args.seed, 120)]
+    else:
+        seeds = [int(s) for s in args.seeds.split(",")]
+        jobs = [(r, p, s, None) for s in seeds for r, p in WALKS]
+    if args.workers > 1 and len(jobs) > 1:
+        with ProcessPoolExecutor(args.workers) as pool:
+            walks = list(pool.map(_walk, jobs))
+    else:
+        walks = [_walk(j) for j in jobs]
+    odo_mean = np.mean([w["odometry"]["mean_mm"] for w in walks])
+    print_table(
+        f"The thesis's ES at the corners: {len(walks)} walks (thesis profile)",
+        ["row", "|turn err| med", "mean", "corners ≤10°", "walks all ≤10°", "seen turn step",
+         "blind turn step", "straight step", "mean mm", "mean ≤1.5×odo", "final ≤odo"],
+        _summary(walks),
+        notes=[
+            "turn err: the turn over a corner minus the true one (deg), over all corners",
+            f"step columns: median per-step heading error (deg; count) on turn steps (true "
+            f"|Δθ| > {TURN_DEG}°) between well-seen frames, into or out of a frame with < "
+            f"{BLIND_POINTS} points, and on straight steps",
+            f"mean mm: table 3.1's mean position error, averaged over the walks (odometry "
+            f"{odo_mean:.0f})",
+        ],
+    )  # fmt: skip
+    for w in walks:
+        errs = "; ".join(f"{k.split(' (')[0]}: {w['rows'][k]['turn_errors_deg']}" for k in VARIANTS)
+        print(f"{w['walk']} seed {w['seed']}: {errs}")
+    result = {"quick": args.quick, "walks": walks, "seconds": time.perf_counter() - t0}
+    if args.json:
+        write_json(args.json, result)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
