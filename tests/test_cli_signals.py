@@ -116,3 +116,46 @@ def test_sweep_interrupted_keeps_finished_cells_and_resumes(tmp_path):
         for r in done
         if (r["alpha"], r["seed"]) in first
     )
+
+
+@pytest.fixture(scope="module")
+def tof_walk_dir(tmp_path_factory):
+    root = tmp_path_factory.mktemp("tofwalk")
+    subprocess.run(
+        [sys.executable, "-m", "cinav", "simulate", "tof-walk", "--room", "125", "--path", "cw",
+         "--max-frames", "150", "--out", str(root / "walk")],
+        check=True, capture_output=True, text=True,
+    )  # fmt: skip
+    return root / "walk"
+
+
+@pytest.mark.parametrize(
+    ("sig", "code"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)], ids=["TERM", "INT"]
+)
+def test_egomotion_run_interrupted_writes_no_half_result(tmp_path, tof_walk_dir, sig, code):
+    """An egomotion run stopped mid-walk exits with the signal's code and one line, and
+    leaves no estimate, config or temporary: the outputs are written once the walk is
+    done, each atomically."""
+    out = tmp_path / "est.tum"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "cinav", "egomotion", "run", str(tof_walk_dir), "--out", str(out),
+         "--method", "es"],
+        cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        time.sleep(4.0)  # past the imports, into the walk (150 frames at ~30 frames/s)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert "Traceback" not in err
+    if proc.returncode == 0:  # the walk finished before the signal: then it is complete
+        rows = [r for r in out.read_text().splitlines() if r and not r.startswith("#")]
+        assert len(rows) == 150
+    else:
+        assert proc.returncode == code, err
+        assert len([r for r in err.splitlines() if r.strip()]) == 1, err
+        assert not out.exists()
+        assert not list(tmp_path.glob("est.tum*")), list(tmp_path.iterdir())
+    assert _hidden_temporaries(tmp_path) == []

@@ -130,6 +130,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 _TERMINATED = "cinav: terminated (SIGTERM); finished files are kept, partial ones removed"
+_INTERRUPTED = "cinav: interrupted (Ctrl-C); finished files are kept, partial ones removed"
 
 
 class Terminated(BaseException):
@@ -177,7 +178,7 @@ def _run(args: list[str]) -> int:
         print(_TERMINATED, file=sys.stderr)
         return 143
     except KeyboardInterrupt:
-        print("Aborted!", file=sys.stderr)
+        print(_INTERRUPTED, file=sys.stderr)
         return 130
     except OSError as exc:  # a backstop: readers and writers name their files themselves
         where = exc.filename if exc.filename is not None else "a file"
@@ -191,5 +192,8 @@ def _run(args: list[str]) -> int:
             print(f"Error: {_one_line(exc)}", file=sys.stderr)
         return int(getattr(exc, "exit_code", 2))
     # In non-standalone mode click returns the command's return value, or the exit code
-    # of an explicit Exit; commands here return None on success.
+    # of an explicit Exit; commands here return None on success. typer turns Ctrl-C into
+    # a silent Exit(130), which arrives here as the value 130 (no command returns it).
+    if rv == 130 and type(rv) is int:
+        print(_INTERRUPTED, file=sys.stderr)
     return rv if type(rv) is int else 0
