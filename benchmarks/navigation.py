@@ -8,7 +8,8 @@ pose is within 0.3 m of the true one) and the filters' NEES against the χ² ban
 keep the odometry's per-walk biases as states (``odo_bias``), their prior the simulator's
 documented σ; ``--white`` adds the EKF that reads them as per-step noise, for comparison.
 ``--quick``: one seed, a frame every 0.35 m (~1 min on 2 cores); the full run: seeds 0–2,
-the thesis's 0.1163 m (~15 min).
+the thesis's 0.1163 m (~4 min on 2 cores). The registration covariance's scale is
+fitted apart, on seeds 10–12 (``nav_calibrate.py``).
 """
 
 from __future__ import annotations

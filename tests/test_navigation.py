@@ -181,3 +181,42 @@ def test_bias_states_make_a_biased_odometry_consistent():
     lo, hi = chi2_band(3, 15)
     assert lo < consistency(runs["bias"]).mean_nees < hi
     assert consistency(runs["white"]).mean_nees > hi
+
+
+def _columns(x0: float, x1: float) -> np.ndarray:
+    """A corridor seen from x0…x1 (robot frame, mm) with a 0.3 m column every metre on each
+    side: periodic, so a view 1 m further on is the same view."""
+    pts = [_wall(x0, x1, 1200, 1200, 40.0), _wall(x0, x1, -1200, -1200, 40.0)]
+    for c in np.arange(np.floor(x0 / 1000) * 1000, x1 + 1, 1000.0):
+        for y0, y1, yi in ((600, 1200, 600), (-1200, -600, -600)):
+            pts += [_wall(c, c, y0, y1, 40.0), _wall(c, c + 300, yi, yi, 40.0),
+                    _wall(c + 300, c + 300, y0, y1, 40.0)]  # fmt: skip
+    p = np.vstack(pts)
+    return p[(p[:, 0] >= x0) & (p[:, 0] <= x1)]
+
+
+def test_ambiguous_loop_in_a_self_similar_corridor_is_rejected():
+    """Two guesses converge to two good fits 1 m apart: the scene cannot tell which is the
+    loop, so it is refused; with one guess, or two that reach the same fit, it is accepted."""
+    cfg = NavigationConfig(target_points=100_000)  # every voxel of the synthetic scene
+    place = prepare_cloud(_columns(-4000.0, 4000.0), cfg)
+    here = prepare_cloud(_columns(-3000.0, 3000.0), cfg)  # at the place, or 1 m on
+    assert verify_loop(here, place, [np.zeros(3)], cfg).accepted
+    two = verify_loop(here, place, [np.zeros(3), np.array([1.0, 0.0, 0.0])], cfg)
+    assert not two.accepted and two.reason.startswith("ambiguous"), two.reason
+    same = verify_loop(here, place, [np.zeros(3), np.array([0.05, 0.02, 0.01])], cfg)
+    assert same.accepted, same.reason
+
+
+def test_floor_returns_are_left_out_of_the_registration():
+    """A frame of nothing but floor returns (z 11–19 mm, as where the walls are out of range)
+    is unusable: it would match at any pose."""
+    cfg = NavigationConfig()
+    rng = np.random.default_rng(0)
+    floor = np.column_stack([rng.uniform(880, 1070, 300), rng.uniform(-400, 400, 300),
+                             rng.uniform(11, 19, 300)])  # fmt: skip
+    assert not prepare_cloud(floor, cfg).usable
+    room = prepare_cloud(np.vstack([_room(), floor]), cfg)
+    assert room.usable and room.points[:, 2].min() >= cfg.floor_mm
+    with pytest.raises(ConfigError, match="floor_mm"):
+        NavigationConfig(floor_mm=-1.0)

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
+from cinav import ConfigError
 from cinav.egomotion.metrics import absolute_trajectory_error as ate
 from cinav.navigation import NavigationConfig, relative, run_navigation
 from cinav.simulate.nav_walk import NavWalkConfig, simulate_nav_travel
@@ -45,3 +48,18 @@ def test_fusion_and_slam_on_a_lap(lap, tmp_path):
     np.testing.assert_allclose(back.pose, r.slam[r.place_frames])
     np.testing.assert_allclose(back.pose_covariance, m.pose_covariance)
     assert back.edges.shape[0] >= len(r.place_frames) - 1
+
+
+def test_registration_scale_multiplies_the_step_covariance(lap):
+    """``registration_scale`` (fitted on held-out walks, benchmarks/nav_calibrate.py) scales
+    each registration's covariance, Hessian and model error alike, and nothing else (without
+    bias states the registrations' first guesses do not depend on the filter)."""
+    cfg = NavigationConfig(slam=False, odo_bias=False)
+    one = run_navigation(lap, replace(cfg, registration_scale=1.0))
+    four = run_navigation(lap, replace(cfg, registration_scale=4.0))
+    for a, b in zip(one.registrations[1:], four.registrations[1:], strict=True):
+        np.testing.assert_allclose(b.covariance, 4.0 * a.covariance, rtol=1e-9, atol=1e-15)
+        np.testing.assert_array_equal(a.step, b.step)
+    assert NavigationConfig().registration_scale == 4.0
+    with pytest.raises(ConfigError, match="registration_scale"):
+        NavigationConfig(registration_scale=0.0)

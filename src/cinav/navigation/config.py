@@ -50,6 +50,15 @@ class NavigationConfig(Config):
         Per-step terms: translation σ = step_sd·√(d / m), heading σ = slip_sd·|Δθ| (the same
         profile's 0.003 and 0.149), and a sideways σ of the chord model
         (:class:`~cinav.navigation.odometry.OdometryModel`).
+    floor_mm : float
+        The registration leaves out points below this height (robot frame, floor at 0).
+        The thesis's floor filter keeps points above a 10 mm safe height (3.2.1), but the
+        SR-3000's range noise at the floor's grazing angle lifts part of the floor above it:
+        on a nav walk (loop, seed 0) the 10–20 mm band holds 1.9× the walls' point density,
+        20–30 mm 1.03×, flat above, so 30 mm. Those returns come from the floor strip about
+        1 m ahead, which looks the same wherever the robot is: where the walls are out of
+        range they were a frame's only points (147 of figure8's 254 frames) and matched at
+        any pose, closing false loops with 90 % inliers and 3 mm residuals.
     voxel_mm, normals_k, max_distance_mm, min_distance_mm, kernel_mm, icp_iterations : float/int
         The frame-to-frame point-to-plane registration (:mod:`cinav.navigation.registration`).
         Voxels well below the SR-3000's σ (table C.1): 40 mm voxels snapped the walls to the
@@ -68,6 +77,13 @@ class NavigationConfig(Config):
         of 5–10 mm (NEES of the registrations in the thousands).
     model_min_sd_mm, model_min_sd_deg : float
         Floors of the model error (also of the loop edges).
+    registration_scale : float
+        Multiplies each step registration's covariance (the Hessian's and the model error's)
+        before the filter uses it: the one number fitted to the NEES, on held-out walks
+        (seeds 10–12 of every route, ``benchmarks/nav_calibrate.py``), so that their
+        run-averaged NEES has the χ² mean of 3; the benchmark's seeds 0–2 measure it.
+        Fitted: 4.18 (run-averaged NEES 8.15 at 1, 3.07 at 4; ``benchmarks/NOTES.md``,
+        "navigation"), so 4.
     max_sigma_m : float
         The largest σ a direction may have (a degenerate direction gets it, not a rejection).
     slam : bool
@@ -102,6 +118,7 @@ class NavigationConfig(Config):
     odo_step_sd_m: float = 0.003
     odo_slip_sd: float = 0.149
     odo_lateral_sd: float = 0.002
+    floor_mm: float = 30.0
     voxel_mm: float = 20.0
     source_points: int = 1500
     target_points: int = 5000
@@ -116,6 +133,7 @@ class NavigationConfig(Config):
     model_turn_fraction: float = 0.05
     model_min_sd_mm: float = 3.0
     model_min_sd_deg: float = 0.1
+    registration_scale: float = 4.0
     max_sigma_m: float = 10.0
     slam: bool = True
     place_spacing_m: float = 0.6
@@ -150,7 +168,8 @@ class NavigationConfig(Config):
         )
         for name, low in ints:
             check_int(name, getattr(self, name), low=low)
-        for name in ("model_step_fraction", "model_turn_m_per_rad", "model_turn_fraction"):
+        for name in ("model_step_fraction", "model_turn_m_per_rad", "model_turn_fraction",
+                     "floor_mm"):  # fmt: skip
             check_positive(name, getattr(self, name))
         for name in ("odo_scale_sd", "odo_lateral_sd", "odo_turn_sd", "odo_drift_sd_rad_per_m",
                      "odo_step_sd_m", "odo_slip_sd"):  # fmt: skip
@@ -161,6 +180,7 @@ class NavigationConfig(Config):
             "min_distance_mm",
             "kernel_mm",
             "information_scale",
+            "registration_scale",
             "max_sigma_m",
             "model_min_sd_mm",
             "model_min_sd_deg",

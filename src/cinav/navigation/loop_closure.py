@@ -86,6 +86,28 @@ class LoopVerdict:
     reason: str
 
 
+def _passes(r: PairRegistration, config: NavigationConfig) -> str | None:
+    """Why a fit fails the acceptance gates, or None when it passes them."""
+    if r.inlier_fraction < config.loop_min_inliers:
+        return f"inliers {r.inlier_fraction:.2f}"
+    if r.rms_mm > config.loop_max_rms_mm:
+        return f"rms {r.rms_mm:.1f} mm"
+    if r.observability < config.loop_min_observability:
+        return f"observability {r.observability:.3f}"
+    return None
+
+
+def _median_shift_mm(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Median distance (mm) between the frame's points placed by two steps (m, m, rad)."""
+    out = []
+    for x, y, th in (a, b):
+        c, s = np.cos(th), np.sin(th)
+        p = points[:, :2]
+        out.append(np.column_stack([c * p[:, 0] - s * p[:, 1] + x * 1e3,
+                                    s * p[:, 0] + c * p[:, 1] + y * 1e3]))  # fmt: skip
+    return float(np.median(np.linalg.norm(out[0] - out[1], axis=1)))
+
+
 def verify_loop(
     current: PreparedCloud,
     place: PreparedCloud,
@@ -95,21 +117,31 @@ def verify_loop(
     """Register the current frame onto the place's frame from each guess; keep the best fit.
 
     Accepted when the inlier fraction, the residual and the observability reach
-    ``loop_min_inliers``, ``loop_max_rms_mm`` and ``loop_min_observability``.
+    ``loop_min_inliers``, ``loop_max_rms_mm`` and ``loop_min_observability``, and no other
+    guess converges to a fit that also passes them but places the frame elsewhere: two such
+    fits whose placements of the frame's points differ (median) by more than the
+    registration's final correspondence gate (``min_distance_mm``) are two minima of a
+    self-similar scene (a corridor with evenly spaced doors or columns, two identical
+    rooms), and the fit alone cannot tell which one is the loop. Measured on the nav walks:
+    figure8's end, 0.4–0.9 m behind its start along a corridor, was closed onto the start
+    with 82–91 % inliers and a 3 mm residual from the null guess, while the graph's guess
+    converged to the true pose (``benchmarks/NOTES.md``, "navigation").
     """
-    best: PairRegistration | None = None
+    fits: list[PairRegistration] = []
     for g in guesses:
         r = register_pair(current, place, np.asarray(g, dtype=np.float64), config)
-        if r.ok and (
-            best is None or (r.inlier_fraction, -r.rms_mm) > (best.inlier_fraction, -best.rms_mm)
-        ):
-            best = r
-    if best is None:
+        if r.ok:
+            fits.append(r)
+    if not fits:
         return LoopVerdict(False, register_pair(current, place, np.zeros(3), config), "no fit")
-    if best.inlier_fraction < config.loop_min_inliers:
-        return LoopVerdict(False, best, f"inliers {best.inlier_fraction:.2f}")
-    if best.rms_mm > config.loop_max_rms_mm:
-        return LoopVerdict(False, best, f"rms {best.rms_mm:.1f} mm")
-    if best.observability < config.loop_min_observability:
-        return LoopVerdict(False, best, f"observability {best.observability:.3f}")
+    best = max(fits, key=lambda r: (r.inlier_fraction, -r.rms_mm))
+    why = _passes(best, config)
+    if why is not None:
+        return LoopVerdict(False, best, why)
+    for r in fits:
+        if r is best or _passes(r, config) is not None:
+            continue
+        shift = _median_shift_mm(current.points, best.step, r.step)
+        if shift > config.min_distance_mm:
+            return LoopVerdict(False, best, f"ambiguous: two fits {shift:.0f} mm apart")
     return LoopVerdict(True, best, "ok")

@@ -82,8 +82,10 @@ class PairRegistration:
 
 
 def prepare_cloud(cloud: np.ndarray, config: NavigationConfig) -> PreparedCloud:
-    """Voxels, normals and a kd-tree of a robot-frame cloud (mm)."""
+    """Voxels, normals and a kd-tree of a robot-frame cloud (mm), its points below
+    ``config.floor_mm`` left out (the floor's noisy returns, see :class:`NavigationConfig`)."""
     c = np.asarray(cloud, dtype=np.float64).reshape(-1, 3)
+    c = c[c[:, 2] >= config.floor_mm]
     v = voxel_downsample(c, config.voxel_mm) if len(c) else c
     v = v[:: max(1, int(np.ceil(len(v) / config.target_points)))]
     if len(v) < max(config.normals_k, 20):

@@ -246,7 +246,10 @@ class Navigator:
         """Register the frame onto the previous one from the odometry's step."""
         assert self._prev is not None
         r = register_pair(cur, self._prev, u, self.config)
-        return replace(r, covariance=r.covariance + model_covariance(r.step, self.config))
+        cov = (
+            r.covariance + model_covariance(r.step, self.config)
+        ) * self.config.registration_scale
+        return replace(r, covariance=cov)
 
     def _graph_step(self, i: int, cur: PreparedCloud, image, reg: PairRegistration):
         """Node, step edge, place, loop closures, iSAM2 update."""
