@@ -5,7 +5,9 @@
    the front class ``Egomotion.register_frame`` (what ``cinav egomotion run`` loops over):
    10 000 frames (quick: 150). Then ``run_dataset`` (the ``cinav egomotion run`` driver, with
    its result files) repeated over the walk: 100 runs (quick: 4).
-2. The live optical localiser: not built yet (issue 17), reported as not available.
+2. The live optical localiser (``cinav.places.Localiser``, the thesis's DCT landmarks with the
+   voting filter): a 100-place map of one simulated travel, then another travel's frames cycled
+   forth and back through ``Localiser.step``: 10 000 frames (quick: 300).
 3. Hose transport: closed-loop episodes (``cinav.hose.run_episodes``) with a short time limit,
    in batches whose records are dropped: 1000 episodes (quick: 6).
 
@@ -21,7 +23,10 @@ of descriptors at the end as after warm-up, and no temporary file left.
 The path of the front class grows by design (two 4×4 poses a frame, ~0.5 kB); the report
 gives the RSS slope per 1000 frames beside the growth so a leak can be told from it.
 
-    python benchmarks/soak.py [--quick] [--json PATH] [--seed N]
+    python benchmarks/soak.py [--quick] [--json PATH] [--seed N] [--only SECTION]
+
+``--only egomotion|run_dataset|localiser|hose`` runs one section (at full size unless
+``--quick``).
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ from __future__ import annotations
 import gc
 import os
 import shutil
+import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterator
@@ -179,6 +185,51 @@ def soak_hose(episodes: int, batch: int, seed: int, tmp: Path) -> dict[str, Any]
     return out
 
 
+def _section_notes(sections: list[dict[str, Any]]) -> list[str]:
+    notes = []
+    for s in sections:
+        if s["section"] == "egomotion frames":
+            notes.append(f"egomotion: {s['ms_per_frame']:.1f} ms per frame, "
+                         f"{s['degenerate_frames']} degenerate steps (the walk cycled forth and "
+                         "back)")  # fmt: skip
+        elif s["section"] == "live localiser frames":
+            notes.append(f"localiser: {s['ms_per_frame']:.2f} ms per frame, "
+                         f"{s['answered_fraction']:.2f} of the frames answered")  # fmt: skip
+        elif s["section"] == "hose episodes":
+            notes.append(
+                f"hose: {s['episodes_reaching_goal']} of {s['done']} episodes reached the goal "
+                "within their 3 s limit (a soak, not a success rate)"
+            )
+    return notes
+
+
+def soak_localiser(frames: int, seed: int, tmp: Path) -> dict[str, Any]:
+    from cinav.places.localiser import Localiser, build_map
+    from cinav.simulate.optical_walk import simulate_travel
+
+    ref = simulate_travel(1, travel=1, seed=seed, max_frames=200)
+    qry = simulate_travel(1, travel=2, seed=seed, max_frames=120)
+    place_map = build_map([ref.frames[i] for i in range(200)], "dct", every=2)
+    queries = [qry.frames[i] for i in range(120)]
+    loc = Localiser(place_map, filter="vote")
+    sampler = Sampler("live localiser frames", frames, max(1, frames // 20), max(1, frames // 10))
+    before = temp_entries(tmp)
+    index = _cycle(len(queries))
+    answered = 0
+    for done in range(1, frames + 1):
+        answered += loc.step(queries[next(index)]).place >= 0
+        sampler(done)
+    out = sampler.report("frames", before, temp_entries(tmp))
+    out["answered_fraction"] = answered / frames
+    out["ms_per_frame"] = 1000 * out["seconds"] / frames
+    return out
+
+
+SECTIONS = ("egomotion", "run_dataset", "localiser", "hose")
+ONLY: str | None = None
+"""The one section to run (``--only``), or None for all."""
+
+
 def run(quick: bool, seed: int) -> dict[str, Any]:
     from cinav.simulate.tof_walk import simulate_tof_walk
 
@@ -186,9 +237,9 @@ def run(quick: bool, seed: int) -> dict[str, Any]:
     print_machine(info)
     load_start = info["load_average_at_start"]
     sizes = (
-        {"frames": 150, "runs": 4, "episodes": 6, "batch": 2}
+        {"frames": 150, "runs": 4, "views": 300, "episodes": 6, "batch": 2}
         if quick
-        else {"frames": 10_000, "runs": 100, "episodes": 1000, "batch": 10}
+        else {"frames": 10_000, "runs": 100, "views": 10_000, "episodes": 1000, "batch": 10}
     )
     # a private temporary folder: leaks are counted there, not among other programs' files
     tmp = Path(tempfile.mkdtemp(prefix="cinav-soak-"))
@@ -200,18 +251,15 @@ def run(quick: bool, seed: int) -> dict[str, Any]:
         steps: list[tuple[str, Callable[[], dict[str, Any]]]] = [
             ("egomotion", lambda: soak_egomotion(walk_dir, sizes["frames"], seed, tmp / "tmp")),
             ("run_dataset", lambda: soak_run_dataset(walk_dir, sizes["runs"], tmp / "tmp")),
+            ("localiser", lambda: soak_localiser(sizes["views"], seed, tmp / "tmp")),
             ("hose", lambda: soak_hose(sizes["episodes"], sizes["batch"], seed, tmp / "tmp")),
         ]
-        for _, step in steps:
-            sections.append(step())
+        for name, step in steps:
+            if ONLY is None or name == ONLY:
+                sections.append(step())
     finally:
         tempfile.tempdir = None
         shutil.rmtree(tmp, ignore_errors=True)
-    localiser = {
-        "section": "live optical localiser",
-        "status": "not available",
-        "note": "the live localiser is not built yet (issue 17)",
-    }
 
     def mb(n: float) -> str:
         return f"{n / 1e6:.1f}"
@@ -231,7 +279,6 @@ def run(quick: bool, seed: int) -> dict[str, Any]:
         ]
         for s in sections
     ]
-    rows.append([localiser["section"], "—", "—", "—", "—", "—", "—", "—", "—", "not available"])
     print_table(
         "Soak: RSS growth ≤ 5 % after warm-up, no descriptor or temporary-file leak",
         [
@@ -250,12 +297,7 @@ def run(quick: bool, seed: int) -> dict[str, Any]:
         notes=[
             "warm-up: the first tenth of the work; 'MB / 1000': RSS slope after warm-up per "
             "1000 units of work",
-            f"egomotion: {sections[0]['ms_per_frame']:.1f} ms per frame, "
-            f"{sections[0]['degenerate_frames']} degenerate steps (the walk cycled forth and "
-            "back)",
-            f"hose: {sections[2]['episodes_reaching_goal']} of {sections[2]['done']} episodes "
-            "reached the goal within their 3 s limit (a soak, not a success rate)",
-            "live optical localiser: not available (issue 17)",
+            *_section_notes(sections),
             load_note(load_start),
         ],
     )
@@ -267,7 +309,7 @@ def run(quick: bool, seed: int) -> dict[str, Any]:
         "seed": seed,
         "sizes": sizes,
         "machine": info,
-        "sections": [*sections, localiser],
+        "sections": sections,
         "goal": {
             "rss_growth_limit": RSS_GROWTH_LIMIT,
             "status": "PASS" if all(s["status"] == "PASS" for s in sections) else "MISS",
@@ -275,5 +317,18 @@ def run(quick: bool, seed: int) -> dict[str, Any]:
     }
 
 
+def _main(argv: list[str] | None = None) -> int:
+    global ONLY
+    args = list(sys.argv[1:] if argv is None else argv)
+    if "--only" in args:
+        k = args.index("--only")
+        if k + 1 >= len(args) or args[k + 1] not in SECTIONS:
+            print(f"soak.py: --only expects one of {', '.join(SECTIONS)}", file=sys.stderr)
+            return 2
+        ONLY = args[k + 1]
+        del args[k : k + 2]
+    return standard_main(__doc__, run, args)
+
+
 if __name__ == "__main__":
-    raise SystemExit(standard_main(__doc__, run))
+    raise SystemExit(_main())
