@@ -2,13 +2,21 @@
 
 On the ``thesis`` profile (a frame after 0.12 m of travel or 17° of turn) the thesis's ES read
 most corners short: 30–60° of a 90° corner lost ("Table 3.1 on six walks" in NOTES.md). Each
-walk here is run three times with the thesis's ES (median fitness, NG-100 codebooks, the
+walk here is run five times with the thesis's ES (median fitness, NG-100 codebooks, the
 null-motion hypothesis), changing one thing:
 
 * ``σ0 = mutation σ`` — the initial population mutated from the null hypothesis with the
   generations' σ (10 mm, 0.5°): the setting before this benchmark;
 * ``σ0 = half the capture step`` — with (60 mm, 8.5°), half the largest motion between two
   frames of these walks, cinav's default now (``EgomotionConfig.es_initial_sigma_mm``);
+* ``blind frames skipped`` — the default, with frames of fewer than 1000 points (10 per
+  codevector) degenerate: no codebook, the null step, the next frame registered onto the
+  last codebook;
+* ``floor returns dropped`` — the default, on clouds without their points below 30 mm: the
+  thesis's 10 mm safe height (3.2.1) leaves the SR-3000's noisy floor returns in (the floor
+  strip ~1 m ahead, the same wherever the robot is; in a blind frame they are nearly all
+  that is left); 30 mm is where their excess over the walls' density ends (NOTES.md,
+  "navigation"), not a value fitted here;
 * ``start at the true step`` — the initial population around the true step with the mutation
   σ: what is left is the objective's fault, not the search's.
 
@@ -39,12 +47,20 @@ from cinav.simulate.tof_walk import simulate_tof_travel
 WALKS = (("125", "cw"), ("125", "ccw"), ("125", "zz"), ("126", "cw"), ("126", "ccw"), ("126", "zz"))
 BLIND_POINTS = 2000
 TURN_DEG = 5.0
-VARIANTS: dict[str, tuple[dict, bool]] = {
-    "σ0 = mutation σ (before)": ({"es_initial_sigma_mm": 10.0, "es_initial_sigma_deg": 0.5}, False),
-    "σ0 = half the capture step (default)": ({}, False),
+#: label → (EgomotionConfig fields, start at the true step, floor height of the clouds in mm)
+VARIANTS: dict[str, tuple[dict, bool, float | None]] = {
+    "σ0 = mutation σ (before)": (
+        {"es_initial_sigma_mm": 10.0, "es_initial_sigma_deg": 0.5},
+        False,
+        None,
+    ),
+    "σ0 = half the capture step (default)": ({}, False, None),
+    "blind frames skipped (min_points 1000)": ({"min_points": 1000}, False, None),
+    "floor returns to 30 mm dropped": ({}, False, 30.0),
     "start at the true step": (
         {"prior": "odometry", "es_initial_sigma_mm": 10.0, "es_initial_sigma_deg": 0.5},
         True,
+        None,
     ),
 }
 
@@ -59,10 +75,13 @@ def _walk(args: tuple[str, str, int, int | None]) -> dict:
     turn = np.abs(dr) > TURN_DEG
     out: dict = {"walk": f"{room}{path}", "seed": seed, "frames": len(w), "rows": {}}
     t0 = time.perf_counter()
-    for label, (fields, oracle) in VARIANTS.items():
+    for label, (fields, oracle, floor_mm) in VARIANTS.items():
         t1 = time.perf_counter()
         odo = true if oracle else w.odometry
-        res = evaluate_planar_walk(w.clouds_robot, true, odo, ("es",), seed=seed, overrides=fields)
+        clouds = w.clouds_robot
+        if floor_mm is not None:
+            clouds = [c[c[:, 2] >= floor_mm] for c in clouds]
+        res = evaluate_planar_walk(clouds, true, odo, ("es",), seed=seed, overrides=fields)
         if not oracle:
             out["odometry"] = {
                 "mean_mm": res["odometry"]["mean_error_m"] * 1000.0,
