@@ -78,9 +78,10 @@ class NavigationConfig(Config):
     model_min_sd_mm, model_min_sd_deg : float
         Floors of the model error (also of the loop edges).
     registration_scale : float
-        Multiplies each step registration's covariance (the Hessian's and the model error's)
-        before the filter uses it: the one number fitted to the NEES, on held-out walks
-        (seeds 10–12 of every route, ``benchmarks/nav_calibrate.py``), so that their
+        Multiplies each registration's covariance (the Hessian's and the model error's; of
+        the steps and of the loop edges) before the filter or the graph uses it: the one
+        number fitted to the NEES, on held-out walks (seeds 10–12 of every route, the EKF
+        without a graph, ``benchmarks/nav_calibrate.py``), so that their
         run-averaged NEES has the χ² mean of 3; the benchmark's seeds 0–2 measure it.
         Fitted: 4.18 (run-averaged NEES 8.15 at 1, 3.07 at 4; ``benchmarks/NOTES.md``,
         "navigation"), so 4.

@@ -300,8 +300,9 @@ class Navigator:
             self.loops.append(lc)
             found.append(lc)
             if v.accepted:
+                # the same registration as a step's: its covariance gets the same scale
                 floor = model_covariance(np.zeros(3), cfg)
-                g.add_loop(place.frame, i, r.step, r.covariance + floor)
+                g.add_loop(place.frame, i, r.step, (r.covariance + floor) * cfg.registration_scale)
         return tuple(found)
 
 
