@@ -600,7 +600,13 @@ def run_egomotion_chapter(
         "error ≤ 10° after each corner. `benchmarks/table_3_1.py` runs the same check on "
         "seeds 0–2 (benchmarks/NOTES.md). The corner claim reads the absolute heading, "
         "which carries every earlier corner's error; beside it, the worst turn is the largest "
-        "error of the turn over a single corner (does the path turn at each corner?).",
+        "error of the turn over a single corner (does the path turn at each corner?). The "
+        "ES's initial population is mutated from the null hypothesis with σ_0 = half the "
+        "capture step (60 mm, 8.5°; the thesis gives no width): with the generations' 0.5° "
+        "it stopped short of most 17° steps. Where a corner is still lost, it is mostly at "
+        "the steps into and out of blind frames, where the far wall is beyond the 7.5 m range "
+        "and only the floor's returns are left: the turn made there is not in the frames "
+        '(`benchmarks/es_corners.py`, benchmarks/NOTES.md "ES at the corners").',
         "",
         table(
             claims,
