@@ -76,8 +76,12 @@ def run(quick: bool, seed: int, white: bool = False) -> dict:
     ms = {k: float(np.mean([m["ms_per_frame"][k] for m in out])) for k in out[0]["ms_per_frame"]}
     print(f"accepted closures {ok}/{acc} true; EKF/best-single median {np.median(ratios):.2f}")
     print("ms per frame: " + ", ".join(f"{k} {v:.1f}" for k, v in ms.items()))
+    online = ms["filter"] + ms["graph"]
+    print(f"online cost (filter + iSAM2 graph update; recognition and registration apart): "
+          f"{online:.1f} ms per frame (goal ≤ 10)")  # fmt: skip
     return {"quick": quick, "spacing_m": spacing, "walks": out, "nees": cons,
-            "ms_per_frame": ms, "closures": {"accepted": acc, "true": ok}}  # fmt: skip
+            "ms_per_frame": ms, "online_ms_per_frame": online,
+            "closures": {"accepted": acc, "true": ok}}  # fmt: skip
 
 
 def _main() -> int:

@@ -87,7 +87,13 @@ class LoopClosure:
 
 @dataclass(frozen=True)
 class NavStep:
-    """What :meth:`Navigator.step` gives for one frame (m, rad)."""
+    """What :meth:`Navigator.step` gives for one frame (m, rad).
+
+    ``seconds``: ``prepare`` (voxels, normals), ``register`` (the frame-to-frame
+    registration), ``filter`` (the EKF or PF update), ``loops`` (place recognition and the
+    loop candidates' verification) and ``graph`` (the pose graph's nodes, edges and iSAM2
+    update).
+    """
 
     index: int
     fused: FilterEstimate
@@ -164,6 +170,7 @@ class Navigator:
         self.observability: list[float] = []
         self.places: list[Place] = []
         self.loops: list[LoopClosure] = []
+        self._loop_seconds = 0.0  # the last frame's place recognition and loop verification
         self.registrations: list[PairRegistration] = []
         self._prev: PreparedCloud | None = None
         self._raw_odo: np.ndarray | None = None
@@ -187,9 +194,10 @@ class Navigator:
         cur = None
         if registration is None:
             cur = prepare_cloud(np.asarray(cloud, dtype=np.float64), self.config)
-        t1 = time.perf_counter()
+        t1 = t_reg = time.perf_counter()
         if i == 0:
             est, reg = self._first(odo)
+            t_reg = time.perf_counter()
         else:
             assert self._raw_odo is not None
             m = self.odometry_model.increment(self._raw_odo, odo)
@@ -200,6 +208,7 @@ class Navigator:
             else:
                 assert cur is not None
                 reg = self._egomotion_step(cur, u)
+            t_reg = time.perf_counter()
             if isinstance(self.filter, (BiasEKF, BiasParticleFilter)):
                 est = self.filter.step(m, reg.step, reg.covariance)
             else:
@@ -215,11 +224,13 @@ class Navigator:
         self.registrations.append(reg)
         loops: tuple[LoopClosure, ...] = ()
         slam = None
+        self._loop_seconds = 0.0
         if self.graph is not None:
             assert cur is not None
             loops, slam = self._graph_step(i, cur, image, reg)
         t3 = time.perf_counter()
-        secs = {"prepare": t1 - t0, "filter": t2 - t1, "graph": t3 - t2}
+        secs = {"prepare": t1 - t0, "register": t_reg - t1, "filter": t2 - t_reg,
+                "loops": self._loop_seconds, "graph": t3 - t2 - self._loop_seconds}  # fmt: skip
         return NavStep(i, est, reg.step, reg.covariance, reg.observability, slam, loops, secs)
 
     # --- stages --------------------------------------------------------------------------
@@ -265,12 +276,14 @@ class Navigator:
             g.add_node(guess)
             g.add_step(i - 1, i, s, S)
         loops: tuple[LoopClosure, ...] = ()
+        t0 = time.perf_counter()
         if i % self.config.loop_every == 0:
             loops = self._close_loops(i, cur, image, guess)
         if self._since_place >= self.config.place_spacing_m and cur.usable:
             self.recogniser.add(image)
             self.places.append(Place(len(self.places), i, np.asarray(image), cur))
             self._since_place = 0.0
+        self._loop_seconds = time.perf_counter() - t0  # place recognition and verification
         g.update()
         pose = g.pose(i)
         pose[2] = guess[2] + wrap_angle(pose[2] - guess[2])  # θ accumulated, as the filter's
@@ -343,7 +356,7 @@ def run_navigation(
     n = len(walk)
     if n < 2:
         raise InputError(f"run_navigation: a walk of {n} frames; at least 2 are needed")
-    secs = {"prepare": 0.0, "filter": 0.0, "graph": 0.0}
+    secs = {"prepare": 0.0, "register": 0.0, "filter": 0.0, "loops": 0.0, "graph": 0.0}
     if registrations is not None and len(registrations) != n:
         raise InputError(f"run_navigation: {len(registrations)} registrations for {n} frames")
     for i in range(n):
