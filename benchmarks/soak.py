@@ -11,8 +11,8 @@
 3. Hose transport: closed-loop episodes (``cinav.hose.run_episodes``) with a short time limit,
    in batches whose records are dropped: 1000 episodes (quick: 6).
 
-The full run takes about 1.5 hours on two cores (170 ms a frame, 4 s an episode); ``--quick``
-about a minute.
+The full run takes about 12 minutes on two cores (38 ms a frame, 0.3 s an episode);
+``--quick`` about half a minute.
 
 Every section samples the process's resident memory (psutil, else ``/proc/self/status``), its
 open file descriptors (``/proc/self/fd``) and the files in a private temporary folder (the
