@@ -159,3 +159,30 @@ def test_egomotion_run_interrupted_writes_no_half_result(tmp_path, tof_walk_dir,
         assert not out.exists()
         assert not list(tmp_path.glob("est.tum*")), list(tmp_path.iterdir())
     assert _hidden_temporaries(tmp_path) == []
+
+
+def test_reproduce_interrupted_leaves_a_complete_report_marked_incomplete(tmp_path):
+    """SIGTERM during ``cinav reproduce``: exit 143 with one line; the report files that exist
+    are whole (the JSON parses) and say the run is not complete; no temporary is left."""
+    import json
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "cinav", "reproduce", "--out", "r", "--quick", "--jobs", "1"],
+        cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not (tmp_path / "r" / "results.json").exists():
+            time.sleep(0.1)
+        time.sleep(1.0)  # into the first chapter
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert "Traceback" not in err
+    assert proc.returncode == 143, err
+    assert len([r for r in err.splitlines() if r.strip()]) == 1, err
+    results = json.loads((tmp_path / "r" / "results.json").read_text())
+    assert results["complete"] is False
+    assert _hidden_temporaries(tmp_path) == []
