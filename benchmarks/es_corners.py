@@ -2,7 +2,7 @@
 
 On the ``thesis`` profile (a frame after 0.12 m of travel or 17° of turn) the thesis's ES read
 most corners short: 30–60° of a 90° corner lost ("Table 3.1 on six walks" in NOTES.md). Each
-walk here is run five times with the thesis's ES (median fitness, NG-100 codebooks, the
+walk here is run six times with the thesis's ES (median fitness, NG-100 codebooks, the
 null-motion hypothesis), changing one thing:
 
 * ``σ0 = mutation σ`` — the initial population mutated from the null hypothesis with the
@@ -17,6 +17,8 @@ null-motion hypothesis), changing one thing:
   strip ~1 m ahead, the same wherever the robot is; in a blind frame they are nearly all
   that is left); 30 mm is where their excess over the walls' density ends (NOTES.md,
   "navigation"), not a value fitted here;
+* ``started from the odometry's step`` — cinav's ``es+odometry`` row, not the thesis's: the
+  initial population around the (calibrated, turn-erring) odometry's step;
 * ``start at the true step`` — the initial population around the true step with the mutation
   σ: what is left is the objective's fault, not the search's.
 
@@ -57,6 +59,7 @@ VARIANTS: dict[str, tuple[dict, bool, float | None]] = {
     "σ0 = half the capture step (default)": ({}, False, None),
     "blind frames skipped (min_points 1000)": ({"min_points": 1000}, False, None),
     "floor returns to 30 mm dropped": ({}, False, 30.0),
+    "cinav: started from the odometry's step (es+odometry)": ({"prior": "odometry"}, False, None),
     "start at the true step": (
         {"prior": "odometry", "es_initial_sigma_mm": 10.0, "es_initial_sigma_deg": 0.5},
         True,
@@ -134,7 +137,16 @@ def main(argv: list[str] | None = None) -> int:
     parser = make_parser(__doc__.splitlines()[0])
     parser.add_argument("--seeds", default="0,1,2", help="comma-separated walk seeds")
     parser.add_argument("--workers", type=int, default=2, help="processes")
+    parser.add_argument("--rows", default=None, help="only the rows whose label has one of "
+                        "these comma-separated words")  # fmt: skip
     args = parser.parse_args(argv)
+    if args.rows:
+        words = [w.strip() for w in args.rows.split(",") if w.strip()]
+        for label in list(VARIANTS):
+            if not any(w in label for w in words):
+                del VARIANTS[label]
+        if not VARIANTS:
+            parser.error(f"--rows {args.rows!r} matches no row")
     t0 = time.perf_counter()
     if args.quick:
         jobs = [("125", "cw", args.seed, 120)]

@@ -126,3 +126,24 @@ def test_es_reads_17_degree_corner_steps_of_a_thesis_walk(thesis_walk, seed):
         ego.register_frame(w.clouds_robot[i + 1])
         M = ego.steps_mm[-1]
         assert abs(np.degrees(np.arctan2(M[1, 0], M[0, 0])) - true) < 2.0, i
+
+
+def test_es_from_the_odometry_step_is_cinavs_row(thesis_walk):
+    """``es+odometry`` (cinav's, not the thesis's): the ES's initial population around the
+    odometry's step. Frame 160 → 161 of the same walk is a 17° step that the null-hypothesis
+    start misses on some seeds (measured: seed 1 reads it 12° short); from the odometry's
+    step (itself off by the calibrated turn error) the ES lands within 2°."""
+    from cinav.geometry import planar_mm_deg_to_matrices
+
+    assert METHOD_ROWS["es+odometry"] == {"method": "es", "prior": "odometry"}
+    w = thesis_walk
+    odo = planar_mm_deg_to_matrices(np.asarray(w.odometry, dtype=float))
+    for i in (160, 78, 243):
+        true = np.diff(w.true_poses[i : i + 2, 2])[0]
+        for seed in (0, 1):
+            ego = Egomotion(EgomotionConfig(method="es", prior="odometry", seed=seed),
+                            has_odometry=True)  # fmt: skip
+            ego.register_frame(w.clouds_robot[i])
+            ego.register_frame(w.clouds_robot[i + 1], np.linalg.inv(odo[i]) @ odo[i + 1])
+            M = ego.steps_mm[-1]
+            assert abs(np.degrees(np.arctan2(M[1, 0], M[0, 0])) - true) < 2.0, (i, seed)

@@ -36,6 +36,7 @@ METHOD_ROWS: dict[str, dict] = {
     "p2pl": {"method": "p2pl", "prior": "constant-velocity"},
     "p2pl+odometry": {"method": "p2pl", "prior": "odometry"},
     "es-dense": {"method": "es-dense"},
+    "es+odometry": {"method": "es", "prior": "odometry"},
     "es-p2pl": {"method": "es-p2pl", "prior": "none"},
     "es-p2pl+odometry": {"method": "es-p2pl", "prior": "odometry"},
     "p2pl+odometry+walls": {
@@ -53,6 +54,8 @@ algorithms perform full 3D registration, they are very sensitive to small variat
 camera position", 3.3), and their paths are projected on the floor. The
 others are cinav's (not in the thesis): ``es-dense`` is the thesis's ES with its fitness
 scored against the next frame's dense filtered cloud instead of its codebook;
+``es+odometry`` is the thesis's ES with its initial population mutated from the odometry's
+step instead of the null hypothesis (its frames without a codebook take that step);
 ``p2pl+odometry+walls`` adds the walls' heading
 (:mod:`cinav.egomotion.manhattan`), smoothed backwards over the whole walk (offline, as
 table 3.1 is computed; the causal filter alone: ``manhattan_smooth=False``)."""

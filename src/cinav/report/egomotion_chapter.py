@@ -65,6 +65,7 @@ LABELS = {
     "p2pl+odometry": "cinav: point-to-plane + odometry (MAP)",
     "es-p2pl": "cinav: ES → point-to-plane",
     "es-p2pl+odometry": "cinav: ES → point-to-plane + odometry",
+    "es+odometry": "cinav: ES started from the odometry's step",
     "p2pl+odometry+walls": "cinav: point-to-plane + odometry + wall heading (smoothed)",
 }
 PEERS_3D = ("zinsser-3d", "besl-3d", "chow-3d", "jost-3d")
