@@ -512,10 +512,12 @@ def _jsonable(obj: Any) -> Any:
 
 
 def write_json(path: Path, payload: dict[str, Any]) -> None:
-    """Write ``payload`` to ``path`` atomically (cinav's own writer: temporary file, rename)."""
+    """Write ``payload`` to ``path`` atomically (cinav's own writer: temporary file, rename);
+    non-finite numbers (a cell that has no value) become null, as ``atomic_write_json``
+    writes them."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    plain = json.loads(json.dumps(payload, default=_jsonable, allow_nan=False))
+    plain = json.loads(json.dumps(payload, default=_jsonable))
     atomic_write_json(path, plain, sort_keys=False)
     print(f"\nwrote {path}", file=sys.stderr)
 

@@ -43,7 +43,8 @@ import numpy as np
 from _common import make_parser, print_table, write_json
 from cinav.egomotion.evaluate import evaluate_planar_walk
 from cinav.egomotion.overlap import corner_heading_errors
-from cinav.egomotion.walks import CORNER_TOLERANCE_DEG
+from cinav.egomotion.walks import CORNER_TOLERANCE_DEG, thesis_claims
+from cinav.navigation.ekf import wrap_angle
 from cinav.simulate.tof_walk import simulate_tof_travel
 
 WALKS = (("125", "cw"), ("125", "ccw"), ("125", "zz"), ("126", "cw"), ("126", "ccw"), ("126", "zz"))
@@ -78,29 +79,29 @@ def _walk(args: tuple[str, str, int, int | None]) -> dict:
     turn = np.abs(dr) > TURN_DEG
     out: dict = {"walk": f"{room}{path}", "seed": seed, "frames": len(w), "rows": {}}
     t0 = time.perf_counter()
+    # odometry's errors, once: every row's claims compare against the recorded odometry
+    odo_row = evaluate_planar_walk(w.clouds_robot, true, w.odometry, ())["odometry"]
+    out["odometry"] = {"mean_mm": odo_row["mean_error_m"] * 1000.0,
+                       "final_mm": odo_row["final_error_m"] * 1000.0}  # fmt: skip
     for label, (fields, oracle, floor_mm) in VARIANTS.items():
         t1 = time.perf_counter()
         odo = true if oracle else w.odometry
         clouds = w.clouds_robot
         if floor_mm is not None:
             clouds = [c[c[:, 2] >= floor_mm] for c in clouds]
-        res = evaluate_planar_walk(clouds, true, odo, ("es",), seed=seed, overrides=fields)
-        if not oracle:
-            out["odometry"] = {
-                "mean_mm": res["odometry"]["mean_error_m"] * 1000.0,
-                "final_mm": res["odometry"]["final_error_m"] * 1000.0,
-            }
-        poses = np.asarray(res["es"]["poses"])
-        de = np.diff(poses[:, 2])
-        err = np.abs((de - dr + 180.0) % 360.0 - 180.0)
+        es = evaluate_planar_walk(clouds, true, odo, ("es",), seed=seed, overrides=fields)["es"]
+        poses = np.asarray(es["poses"])
+        err = np.degrees(np.abs(wrap_angle(np.radians(np.diff(poses[:, 2]) - dr))))
         corners = corner_heading_errors(poses, true)
+        claims = thesis_claims({"rows": {"odometry": odo_row, "es": es | {"corners": corners}}})
         out["rows"][label] = {
             "turn_errors_deg": [round(c["turn_error"], 1) for c in corners],
             "seen_turn_step_err_deg": err[turn & ~blind].tolist(),
             "blind_turn_step_err_deg": err[turn & blind].tolist(),
             "straight_step_err_deg": err[~turn].tolist(),
-            "mean_mm": res["es"]["mean_error_m"] * 1000.0,
-            "final_mm": res["es"]["final_error_m"] * 1000.0,
+            "mean_mm": es["mean_error_m"] * 1000.0,
+            "final_mm": es["final_error_m"] * 1000.0,
+            **{k: bool(claims[k]) for k in ("mean_ok", "final_ok", "turns_ok")},
             "seconds": time.perf_counter() - t1,
         }
     print(f"  {out['walk']} seed {seed}: {time.perf_counter() - t0:.0f} s", file=sys.stderr,
@@ -116,13 +117,8 @@ def _summary(walks: list[dict]) -> list[list]:
         seen = np.concatenate([r["seen_turn_step_err_deg"] for r in rows])
         blind = np.concatenate([r["blind_turn_step_err_deg"] for r in rows])
         straight = np.concatenate([r["straight_step_err_deg"] for r in rows])
-        ok = sum(all(abs(e) <= CORNER_TOLERANCE_DEG for e in r["turn_errors_deg"]) for r in rows)
-        mean_ok = sum(
-            r["mean_mm"] <= 1.5 * w["odometry"]["mean_mm"] for r, w in zip(rows, walks, strict=True)
-        )
-        final_ok = sum(
-            r["final_mm"] <= w["odometry"]["final_mm"] for r, w in zip(rows, walks, strict=True)
-        )
+        ok, mean_ok, final_ok = (sum(r[k] for r in rows) for k in ("turns_ok", "mean_ok",
+                                                                    "final_ok"))  # fmt: skip
         table.append([
             label, f"{np.median(te):.1f}", f"{te.mean():.1f}",
             f"{(te <= CORNER_TOLERANCE_DEG).mean():.0%}", f"{ok}/{len(rows)}",

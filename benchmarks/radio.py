@@ -33,17 +33,6 @@ def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
     return max(0.0, c - h), min(1.0, c + h)
 
 
-def _no_nan(v: object) -> object:
-    """NaN (a cell without episodes) as JSON null."""
-    if isinstance(v, float) and math.isnan(v):
-        return None
-    if isinstance(v, dict):
-        return {k: _no_nan(x) for k, x in v.items()}
-    if isinstance(v, list | tuple):
-        return [_no_nan(x) for x in v]
-    return v
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = make_parser(__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=5, help="episodes per episode cell")
@@ -76,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
         notes=[f"{out['seconds']:.0f} s"],
     )  # fmt: skip
     if args.json:
-        write_json(args.json, _no_nan({"quick": args.quick, "episodes": n_ep, **out}))  # type: ignore[arg-type]
+        write_json(args.json, {"quick": args.quick, "episodes": n_ep, **out})
     return 0
 
 

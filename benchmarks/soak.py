@@ -34,7 +34,6 @@ from __future__ import annotations
 import gc
 import os
 import shutil
-import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterator
@@ -43,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from _common import load_note, machine_info, print_machine, print_table, standard_main
+from _common import load_note, machine_info, make_parser, print_machine, print_table, write_json
 
 RSS_GROWTH_LIMIT = 0.05
 
@@ -226,11 +225,9 @@ def soak_localiser(frames: int, seed: int, tmp: Path) -> dict[str, Any]:
 
 
 SECTIONS = ("egomotion", "run_dataset", "localiser", "hose")
-ONLY: str | None = None
-"""The one section to run (``--only``), or None for all."""
 
 
-def run(quick: bool, seed: int) -> dict[str, Any]:
+def run(quick: bool, seed: int, only: str | None = None) -> dict[str, Any]:
     from cinav.simulate.tof_walk import simulate_tof_walk
 
     info = machine_info()
@@ -255,7 +252,7 @@ def run(quick: bool, seed: int) -> dict[str, Any]:
             ("hose", lambda: soak_hose(sizes["episodes"], sizes["batch"], seed, tmp / "tmp")),
         ]
         for name, step in steps:
-            if ONLY is None or name == ONLY:
+            if only is None or name == only:
                 sections.append(step())
     finally:
         tempfile.tempdir = None
@@ -317,18 +314,15 @@ def run(quick: bool, seed: int) -> dict[str, Any]:
     }
 
 
-def _main(argv: list[str] | None = None) -> int:
-    global ONLY
-    args = list(sys.argv[1:] if argv is None else argv)
-    if "--only" in args:
-        k = args.index("--only")
-        if k + 1 >= len(args) or args[k + 1] not in SECTIONS:
-            print(f"soak.py: --only expects one of {', '.join(SECTIONS)}", file=sys.stderr)
-            return 2
-        ONLY = args[k + 1]
-        del args[k : k + 2]
-    return standard_main(__doc__, run, args)
+def main(argv: list[str] | None = None) -> int:
+    parser = make_parser(__doc__.splitlines()[0])
+    parser.add_argument("--only", choices=SECTIONS, help="run this section only")
+    args = parser.parse_args(argv)
+    payload = run(args.quick, args.seed, args.only)
+    if args.json:
+        write_json(args.json, payload)
+    return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(_main())
+    raise SystemExit(main())

@@ -154,12 +154,11 @@ def register_step(
     if method in ("es", "es-mean"):
         from cinav.egomotion.evolution_strategy import es_register
 
-        st, sr = (None, None) if es_sigma is None else (es_sigma[0], np.radians(es_sigma[1]))
-        it, ir = (
-            (st, sr)
-            if es_initial_sigma is None
-            else (es_initial_sigma[0], np.radians(es_initial_sigma[1]))
-        )
+        def widths(pair: tuple[float, float] | None) -> tuple[float | None, float | None]:
+            return (None, None) if pair is None else (pair[0], float(np.radians(pair[1])))
+
+        st, sr = widths(es_sigma)
+        it, ir = (st, sr) if es_initial_sigma is None else widths(es_initial_sigma)
         es = functools.partial(
             es_register,
             rng=rng,

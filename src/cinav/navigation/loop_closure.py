@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cinav.errors import ConfigError
+from cinav.geometry import planar_to_matrix
 from cinav.navigation.config import RECOGNISERS, NavigationConfig
 from cinav.navigation.registration import PairRegistration, PreparedCloud, register_pair
 
@@ -86,7 +87,7 @@ class LoopVerdict:
     reason: str
 
 
-def _passes(r: PairRegistration, config: NavigationConfig) -> str | None:
+def _refusal(r: PairRegistration, config: NavigationConfig) -> str | None:
     """Why a fit fails the acceptance gates, or None when it passes them."""
     if r.inlier_fraction < config.loop_min_inliers:
         return f"inliers {r.inlier_fraction:.2f}"
@@ -99,13 +100,9 @@ def _passes(r: PairRegistration, config: NavigationConfig) -> str | None:
 
 def _median_shift_mm(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     """Median distance (mm) between the frame's points placed by two steps (m, m, rad)."""
-    out = []
-    for x, y, th in (a, b):
-        c, s = np.cos(th), np.sin(th)
-        p = points[:, :2]
-        out.append(np.column_stack([c * p[:, 0] - s * p[:, 1] + x * 1e3,
-                                    s * p[:, 0] + c * p[:, 1] + y * 1e3]))  # fmt: skip
-    return float(np.median(np.linalg.norm(out[0] - out[1], axis=1)))
+    m = planar_to_matrix(np.stack([a, b]) * [1e3, 1e3, 1.0])  # (2, 3, 3), mm
+    d = points[:, :2] @ (m[0, :2, :2] - m[1, :2, :2]).T + (m[0, :2, 2] - m[1, :2, 2])
+    return float(np.median(np.linalg.norm(d, axis=1)))
 
 
 def verify_loop(
@@ -122,10 +119,9 @@ def verify_loop(
     fits whose placements of the frame's points differ (median) by more than the
     registration's final correspondence gate (``min_distance_mm``) are two minima of a
     self-similar scene (a corridor with evenly spaced doors or columns, two identical
-    rooms), and the fit alone cannot tell which one is the loop. Measured on the nav walks:
-    figure8's end, 0.4–0.9 m behind its start along a corridor, was closed onto the start
-    with 82–91 % inliers and a 3 mm residual from the null guess, while the graph's guess
-    converged to the true pose (``benchmarks/NOTES.md``, "navigation").
+    rooms), and the fit alone cannot tell which one is the loop. (The false closures of the
+    nav walks had another cause, the floor's returns: ``NavigationConfig.floor_mm``; once
+    they were left out this rule refused none of the walks' closures.)
     """
     fits: list[PairRegistration] = []
     for g in guesses:
@@ -135,11 +131,11 @@ def verify_loop(
     if not fits:
         return LoopVerdict(False, register_pair(current, place, np.zeros(3), config), "no fit")
     best = max(fits, key=lambda r: (r.inlier_fraction, -r.rms_mm))
-    why = _passes(best, config)
+    why = _refusal(best, config)
     if why is not None:
         return LoopVerdict(False, best, why)
     for r in fits:
-        if r is best or _passes(r, config) is not None:
+        if r is best or _refusal(r, config) is not None:
             continue
         shift = _median_shift_mm(current.points, best.step, r.step)
         if shift > config.min_distance_mm:

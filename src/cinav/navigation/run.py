@@ -170,7 +170,6 @@ class Navigator:
         self.observability: list[float] = []
         self.places: list[Place] = []
         self.loops: list[LoopClosure] = []
-        self._loop_seconds = 0.0  # the last frame's place recognition and loop verification
         self.registrations: list[PairRegistration] = []
         self._prev: PreparedCloud | None = None
         self._raw_odo: np.ndarray | None = None
@@ -224,13 +223,13 @@ class Navigator:
         self.registrations.append(reg)
         loops: tuple[LoopClosure, ...] = ()
         slam = None
-        self._loop_seconds = 0.0
+        loop_s = 0.0
         if self.graph is not None:
             assert cur is not None
-            loops, slam = self._graph_step(i, cur, image, reg)
+            loops, slam, loop_s = self._graph_step(i, cur, image, reg)
         t3 = time.perf_counter()
         secs = {"prepare": t1 - t0, "register": t_reg - t1, "filter": t2 - t_reg,
-                "loops": self._loop_seconds, "graph": t3 - t2 - self._loop_seconds}  # fmt: skip
+                "loops": loop_s, "graph": t3 - t2 - loop_s}  # fmt: skip
         return NavStep(i, est, reg.step, reg.covariance, reg.observability, slam, loops, secs)
 
     # --- stages --------------------------------------------------------------------------
@@ -263,7 +262,8 @@ class Navigator:
         return replace(r, covariance=cov)
 
     def _graph_step(self, i: int, cur: PreparedCloud, image, reg: PairRegistration):
-        """Node, step edge, place, loop closures, iSAM2 update."""
+        """Node, step edge, place, loop closures, iSAM2 update; the loops, the pose and the
+        seconds of place recognition and loop verification."""
         g = self.graph
         assert g is not None
         guess = np.zeros(3)
@@ -283,12 +283,12 @@ class Navigator:
             self.recogniser.add(image)
             self.places.append(Place(len(self.places), i, np.asarray(image), cur))
             self._since_place = 0.0
-        self._loop_seconds = time.perf_counter() - t0  # place recognition and verification
+        loop_s = time.perf_counter() - t0  # place recognition and verification
         g.update()
         pose = g.pose(i)
         pose[2] = guess[2] + wrap_angle(pose[2] - guess[2])  # θ accumulated, as the filter's
         self.slam_online.append(pose)
-        return loops, pose
+        return loops, pose, loop_s
 
     def _close_loops(
         self, i: int, cur: PreparedCloud, image, guess_i: np.ndarray
